@@ -1,0 +1,28 @@
+"""rl-course: continuous-control reinforcement learning lessons on SB3, MuJoCo and Gymnasium.
+
+``import course_lib`` registers every course environment with Gymnasium (``course_lib/...``).
+"""
+
+from __future__ import annotations
+
+from .envs import register_envs
+
+register_envs()
+
+from .lessons import LESSONS, get_lesson  # noqa: E402
+from .pretrained import PretrainedError, load_pretrained  # noqa: E402
+from .training import Evaluator, TrainingOptions, TrainingResult, short_mode, train  # noqa: E402
+
+__version__ = "0.1.0"
+__all__ = [
+    "LESSONS",
+    "Evaluator",
+    "PretrainedError",
+    "TrainingOptions",
+    "TrainingResult",
+    "get_lesson",
+    "load_pretrained",
+    "register_envs",
+    "short_mode",
+    "train",
+]

@@ -1,0 +1,190 @@
+"""Command line: ``python -m course_lib train|simulate|evaluate|list <lesson>``.
+
+Examples::
+
+    python -m course_lib list
+    python -m course_lib simulate watertank            # pretrained agent, prints the metrics
+    python -m course_lib evaluate watertank            # checks the lesson's success bar
+    python -m course_lib train watertank --seed 0      # trains, checkpoints under runs/
+    python -m course_lib train watertank --seed 0 --resume
+    python -m course_lib train watertank --seed 0 --publish   # and ships it to pretrained/
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import pathlib
+import shlex
+import sys
+import time
+
+__all__ = ["main"]
+
+
+def _lesson(name: str):
+    from .lessons import LESSONS
+
+    if name not in LESSONS:
+        raise SystemExit(f"error: unknown lesson {name!r}. Lessons: {', '.join(LESSONS)} (see `python -m course_lib list`).")
+    return LESSONS[name]
+
+
+def _set_threads(n: int | None) -> None:
+    import torch
+
+    if n:
+        torch.set_num_threads(n)
+
+
+def _load_agent(lesson, agent_arg: str):
+    from .pretrained import load_pretrained
+
+    if agent_arg == "pretrained":
+        return load_pretrained(lesson.pretrained)
+    if agent_arg == "untrained":
+        from .agents import build_agent
+
+        return build_agent(lesson.algorithm, lesson.helpers.make_env(), seed=0)
+    from .agents.builders import ALGORITHMS, configure_loaded
+
+    path = pathlib.Path(agent_arg)
+    if not path.is_file():
+        raise SystemExit(f"error: --agent must be 'pretrained', 'untrained' or a saved agent .zip; {path} does not exist.")
+    model = ALGORITHMS[lesson.algorithm].load(path, device="cpu")
+    return configure_loaded(model, getattr(model, "gradient_threshold", 1.0))
+
+
+def cmd_list(args) -> int:
+    from .lessons import LESSONS
+
+    for lesson in LESSONS.values():
+        print(f"{lesson.name:<14} {lesson.algorithm.upper():<7} {lesson.env_id:<34} pretrained: {lesson.pretrained}")
+    return 0
+
+
+def cmd_simulate(args) -> int:
+    lesson = _lesson(args.lesson)
+    agent = _load_agent(lesson, args.agent)
+    run = lesson.helpers.simulate(agent, seed=args.seed)
+    summary = {"return": run["return"], **{k: v for k, v in run.items() if k == "metrics"}}
+    print(json.dumps(summary, indent=2, default=float))
+    if args.plot:
+        from .viz import plots
+
+        fig = plots.plot_lesson_run(lesson.name, run)
+        fig.savefig(args.plot, dpi=120, bbox_inches="tight")
+        print(f"saved {args.plot}")
+    return 0
+
+
+def cmd_evaluate(args) -> int:
+    lesson = _lesson(args.lesson)
+    agent = _load_agent(lesson, args.agent)
+    report = lesson.helpers.evaluate(agent, episodes=args.episodes or lesson.bar.episodes, seed=args.seed)
+    print(json.dumps(report, indent=2, default=float))
+    print(f"bar: {lesson.bar.description}\n{'PASSED' if report['passed'] else 'FAILED'}")
+    return 0 if report["passed"] else 1
+
+
+def cmd_train(args) -> int:
+    from .agents import build_agent, load_config
+    from .pretrained import library_versions, publish
+    from .training import Evaluator, TrainingOptions, short_mode, train
+
+    lesson = _lesson(args.lesson)
+    config = load_config(lesson.algorithm, lesson.env_id)
+    if args.max_episodes:
+        config["training"]["max_episodes"] = args.max_episodes
+    options = TrainingOptions.from_dict(config["training"])
+    evaluator = Evaluator.from_dict(config["evaluator"]) if config.get("evaluator") else None
+    env = lesson.helpers.make_env()
+    agent = build_agent(lesson.algorithm, env, config=config, seed=args.seed)
+    run_dir = pathlib.Path(args.run_dir or f"runs/{lesson.pretrained}_seed{args.seed}")
+    t0 = time.perf_counter()
+    result = train(agent, options=options, evaluator=evaluator, checkpoint_dir=run_dir, resume=args.resume, progress_bar=not args.no_progress)
+    wall = time.perf_counter() - t0
+    agent.save(run_dir / "final.zip")
+    result.save(run_dir / "final.result.json")
+    print(result.summary())
+    report = lesson.helpers.evaluate(agent, episodes=lesson.bar.episodes, seed=0)
+    print(json.dumps({"bar_passed": report["passed"], "evaluation": report}, indent=2, default=float))
+    if not args.publish:
+        return 0
+    if short_mode():
+        raise SystemExit("error: refusing to publish an agent trained in short mode (unset COURSE_SHORT).")
+    if not report["passed"]:
+        print(f"error: not publishing {lesson.pretrained}: it does not pass the bar ({lesson.bar.description}).", file=sys.stderr)
+        return 1
+    command = "python -m course_lib " + " ".join(shlex.quote(a) for a in args.argv)
+    entry = publish(
+        lesson.pretrained,
+        run_dir / "final.zip",
+        {
+            "lesson": lesson.name,
+            "algorithm": lesson.algorithm,
+            "env_id": lesson.env_id,
+            "command": command,
+            "seed": args.seed,
+            "episodes": result.episodes,
+            "steps": result.total_steps,
+            "wall_time_s": round(result.wall_time_s, 1),
+            "wall_time_this_run_s": round(wall, 1),
+            "stop_reason": result.stop_reason,
+            "versions": library_versions(),
+            "evaluation": report,
+            "bar": lesson.bar.description,
+            "trained_on": time.strftime("%Y-%m-%d"),
+        },
+    )
+    from .pretrained import pretrained_dir
+
+    result.save(pretrained_dir() / f"{lesson.pretrained}.result.json")
+    print(f"published {entry['file']} (sha256 {entry['sha256'][:12]}...)")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="python -m course_lib", description="rl-course lessons: train, simulate and evaluate agents.")
+    sub = parser.add_subparsers(dest="command", required=True)
+    sub.add_parser("list", help="list the lessons").set_defaults(func=cmd_list)
+
+    def common(p):
+        p.add_argument("lesson", help="lesson name (see `list`)")
+        p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+        p.add_argument("--threads", type=int, default=1, help="torch threads (default 1: fastest for these small networks)")
+
+    p = sub.add_parser("train", help="train a lesson's agent (checkpoints under runs/)")
+    common(p)
+    p.add_argument("--resume", action="store_true", help="continue from the last checkpoint in the run directory")
+    p.add_argument("--run-dir", help="checkpoint directory (default runs/<pretrained>_seed<seed>)")
+    p.add_argument("--max-episodes", type=int, help="override the config's maximum episodes")
+    p.add_argument("--publish", action="store_true", help="if the agent passes the bar, copy it to pretrained/ and update the manifest")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar (for logs)")
+    p.set_defaults(func=cmd_train)
+
+    for name, func, text in (("simulate", cmd_simulate, "run one episode and print its metrics"), ("evaluate", cmd_evaluate, "check the success bar")):
+        p = sub.add_parser(name, help=text)
+        common(p)
+        p.add_argument("--agent", default="pretrained", help="'pretrained' (default), 'untrained', or a path to a saved agent .zip")
+        if name == "simulate":
+            p.add_argument("--plot", help="save a figure of the episode to this file (png, svg, pdf)")
+        else:
+            p.add_argument("--episodes", type=int, help="evaluation episodes (default: the bar's)")
+        p.set_defaults(func=func)
+    return parser
+
+
+def main(argv=None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    args = build_parser().parse_args(argv)
+    args.argv = argv
+    if hasattr(args, "threads"):
+        _set_threads(args.threads)
+    import course_lib  # noqa: F401  (registers the environments)
+
+    return args.func(args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,19 @@
+"""Agent builders: SB3 algorithms configured with the seeds' networks and options."""
+
+from .builders import ALGORITHMS, build_agent, configure_loaded, load_config
+from .gradients import apply_gradient_threshold, apply_learning_rates, clip_each_parameter
+from .networks import PathQNetwork, SACPathPolicy, TD3PathPolicy, describe
+
+__all__ = [
+    "ALGORITHMS",
+    "PathQNetwork",
+    "SACPathPolicy",
+    "TD3PathPolicy",
+    "apply_gradient_threshold",
+    "apply_learning_rates",
+    "build_agent",
+    "clip_each_parameter",
+    "configure_loaded",
+    "describe",
+    "load_config",
+]

@@ -1,0 +1,124 @@
+"""Build SB3 agents from the course's YAML configs (hyperparameters are data).
+
+Each ``course_lib/configs/<algorithm>.yaml`` maps env ids to a block with ``agent`` (SB3
+constructor arguments), ``exploration`` (noise, in action units), ``gradient_threshold``,
+``networks`` (actor hidden units; critic ``observation`` / ``action`` / ``joint`` paths),
+``training`` and ``evaluator`` (see :mod:`course_lib.training.options`).
+"""
+
+from __future__ import annotations
+
+import copy
+import importlib.resources
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import yaml
+from stable_baselines3 import DDPG, SAC, TD3
+from stable_baselines3.common.noise import NormalActionNoise, OrnsteinUhlenbeckActionNoise
+
+from .gradients import apply_gradient_threshold, apply_learning_rates
+from .networks import SACPathPolicy, TD3PathPolicy
+
+__all__ = ["ALGORITHMS", "load_config", "build_agent", "configure_loaded", "action_half_range"]
+
+ALGORITHMS = {"td3": TD3, "ddpg": DDPG, "sac": SAC}
+_POLICIES = {"td3": TD3PathPolicy, "ddpg": TD3PathPolicy, "sac": SACPathPolicy}
+_ACTION_UNIT_KEYS = ("target_policy_noise", "target_noise_clip")  # TD3 options given in action units
+
+
+def load_config(algorithm: str, env_id: str) -> dict[str, Any]:
+    """The config block of ``env_id`` in ``configs/<algorithm>.yaml`` (a deep copy)."""
+    algorithm = algorithm.lower()
+    try:
+        text = importlib.resources.files("course_lib.configs").joinpath(f"{algorithm}.yaml").read_text()
+    except FileNotFoundError:
+        raise ValueError(f"No config file for algorithm {algorithm!r}; known: {sorted(ALGORITHMS)}.") from None
+    configs = yaml.safe_load(text) or {}
+    if env_id not in configs:
+        raise KeyError(f"configs/{algorithm}.yaml has no entry for {env_id!r}; entries: {sorted(configs)}.")
+    return copy.deepcopy(configs[env_id])
+
+
+def action_half_range(space: gym.spaces.Box) -> np.ndarray:
+    """Half-width of each action dimension: one unit of SB3's [-1, 1] scale in action units."""
+    return (np.asarray(space.high, dtype=np.float64) - np.asarray(space.low, dtype=np.float64)) / 2.0
+
+
+def _exploration_noise(spec: dict, space: gym.spaces.Box, dt: float | None):
+    """SB3 action noise from an ``exploration`` block (std in action units)."""
+    kind = spec.get("type", "gaussian").lower()
+    n = space.shape[0]
+    sigma = np.full(n, float(spec["std"])) / action_half_range(space)
+    if kind == "gaussian":
+        return NormalActionNoise(mean=np.zeros(n), sigma=sigma)
+    if kind in ("ou", "ornstein-uhlenbeck", "ornstein_uhlenbeck"):
+        # x += theta * (mu - x) dt + sigma sqrt(dt) N(0, 1): mean attraction theta at sample time dt
+        return OrnsteinUhlenbeckActionNoise(
+            mean=np.zeros(n), sigma=sigma, theta=float(spec.get("mean_attraction", 0.15)), dt=float(spec.get("dt", dt or 1e-2))
+        )
+    raise ValueError(f"Unknown exploration noise type {kind!r}; use 'gaussian' or 'ou'.")
+
+
+def build_agent(
+    algorithm: str,
+    env: gym.Env,
+    config: dict | None = None,
+    seed: int | None = 0,
+    verbose: int = 0,
+    device: str = "cpu",
+    **agent_overrides,
+):
+    """An SB3 agent for ``env`` configured from ``configs/<algorithm>.yaml`` (or ``config``).
+
+    Parameters
+    ----------
+    algorithm : {"td3", "ddpg", "sac"}
+    env : gymnasium.Env
+        The training environment (a ``gym.make`` env, so that ``env.spec.id`` finds the config).
+    config : dict, optional
+        A config block; by default the block of ``env.spec.id``.
+    seed : int, optional
+        Seeds SB3 (torch, numpy, the env's action space).
+    **agent_overrides
+        Replace entries of the ``agent`` block, e.g. ``learning_starts=100``.
+    """
+    algorithm = algorithm.lower()
+    if algorithm not in ALGORITHMS:
+        raise ValueError(f"Unknown algorithm {algorithm!r}; choose one of {sorted(ALGORITHMS)}.")
+    if config is None:
+        if env.spec is None:
+            raise ValueError("Pass config=... or an env made with gym.make, whose spec id names its config.")
+        config = load_config(algorithm, env.spec.id)
+    agent_kwargs = dict(config.get("agent", {}))
+    agent_kwargs.update(agent_overrides)
+    half = float(np.mean(action_half_range(env.action_space)))
+    for key in _ACTION_UNIT_KEYS:
+        if key in agent_kwargs:
+            agent_kwargs[key] = float(agent_kwargs[key]) / half
+    actor_lr = agent_kwargs.pop("actor_learning_rate", None)
+    critic_lr = agent_kwargs.pop("critic_learning_rate", None)
+    agent_kwargs.setdefault("learning_rate", critic_lr or actor_lr or 1e-3)
+    nets = config.get("networks", {})
+    policy_kwargs = dict(agent_kwargs.pop("policy_kwargs", {}))
+    if "actor" in nets:
+        critic = nets.get("critic", {})
+        joint = critic.get("joint", [256, 256]) if isinstance(critic, dict) else list(critic)
+        policy_kwargs["net_arch"] = {"pi": list(nets["actor"]), "qf": list(joint)}
+        if isinstance(critic, dict) and (critic.get("observation") or critic.get("action")):
+            policy_kwargs["critic_paths"] = {k: list(critic.get(k, [])) for k in ("observation", "action", "joint")}
+    if "exploration" in config and algorithm in ("td3", "ddpg"):
+        dt = getattr(env.unwrapped, "Ts", None)
+        agent_kwargs["action_noise"] = _exploration_noise(config["exploration"], env.action_space, dt)
+    model = ALGORITHMS[algorithm](
+        _POLICIES[algorithm], env, policy_kwargs=policy_kwargs, seed=seed, verbose=verbose, device=device, **agent_kwargs
+    )
+    return configure_loaded(model, config.get("gradient_threshold", 1.0), actor_lr, critic_lr)
+
+
+def configure_loaded(model, gradient_threshold=1.0, actor_lr=None, critic_lr=None):
+    """Re-attach the per-parameter gradient threshold and per-network rates (after ``load``)."""
+    apply_gradient_threshold(model, gradient_threshold)
+    apply_learning_rates(model, actor_lr, critic_lr)
+    return model

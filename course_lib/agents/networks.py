@@ -1,0 +1,128 @@
+"""The seeds' network shapes, expressed as SB3 policies.
+
+The original examples build critics with two input paths: the observation goes through its own
+fully connected layers, the action through its own, and the two are joined (concatenated) and
+passed through a common trunk to one Q-value. SB3's stock critic is a single MLP on
+``[observation, action]``; :class:`PathQNetwork` adds the two paths, and the ``*PathPolicy``
+classes below plug it into TD3 / DDPG / SAC through ``make_critic``, SB3's extension point.
+With both paths empty the network is exactly the stock MLP critic.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import torch as th
+from stable_baselines3.common.policies import ContinuousCritic
+from stable_baselines3.sac.policies import SACPolicy
+from stable_baselines3.td3.policies import TD3Policy
+from torch import nn
+
+__all__ = ["CriticPaths", "PathQNetwork", "PathContinuousCritic", "TD3PathPolicy", "SACPathPolicy", "describe"]
+
+
+def _mlp(sizes: list[int], activate_last: bool) -> list[nn.Module]:
+    layers: list[nn.Module] = []
+    for i, (n_in, n_out) in enumerate(zip(sizes[:-1], sizes[1:])):
+        layers.append(nn.Linear(n_in, n_out))
+        if i < len(sizes) - 2 or activate_last:
+            layers.append(nn.ReLU())
+    return layers
+
+
+class CriticPaths(dict):
+    """``{"observation": [...], "action": [...], "joint": [...]}``: hidden units of each part."""
+
+    def __init__(self, observation=(), action=(), joint=(256, 256)):
+        super().__init__(observation=list(observation), action=list(action), joint=list(joint))
+
+
+class PathQNetwork(nn.Module):
+    """Q(s, a) with separate observation and action paths joined before a common trunk.
+
+    ``observation`` -> Linear layers (ReLU between them, none after the last) ->|
+                                                                       concat -> ReLU -> trunk -> Q
+    ``action``      -> Linear layers (ReLU between them, none after the last) ->|
+
+    With both paths empty the raw observation and action are concatenated and fed to the trunk
+    (``joint`` hidden layers with ReLU, then one linear output unit).
+    """
+
+    def __init__(self, obs_dim: int, action_dim: int, observation=(), action=(), joint=(256, 256)):
+        super().__init__()
+        self.obs_dim, self.action_dim = obs_dim, action_dim
+        self.observation_path = nn.Sequential(*_mlp([obs_dim, *observation], activate_last=False))
+        self.action_path = nn.Sequential(*_mlp([action_dim, *action], activate_last=False))
+        self.has_paths = bool(observation or action)
+        joined = (observation[-1] if observation else obs_dim) + (action[-1] if action else action_dim)
+        trunk = [nn.ReLU()] if self.has_paths else []
+        trunk += _mlp([joined, *joint, 1], activate_last=False)
+        self.trunk = nn.Sequential(*trunk)
+
+    def forward(self, obs_action: th.Tensor) -> th.Tensor:
+        # SB3's critic passes [features, actions] concatenated; split them back into the two paths.
+        obs, act = obs_action[:, : self.obs_dim], obs_action[:, self.obs_dim :]
+        return self.trunk(th.cat([self.observation_path(obs), self.action_path(act)], dim=1))
+
+
+class PathContinuousCritic(ContinuousCritic):
+    """SB3's twin critic with :class:`PathQNetwork` Q-networks (each initialised independently)."""
+
+    def __init__(self, *args, paths: dict, **kwargs):
+        super().__init__(*args, **kwargs)
+        features_dim = kwargs["features_dim"]
+        action_dim = self.action_space.shape[0]
+        self.q_networks = []
+        for idx in range(self.n_critics):
+            q_net = PathQNetwork(features_dim, action_dim, **paths)
+            self.add_module(f"qf{idx}", q_net)  # replaces the stock MLP of the same name
+            self.q_networks.append(q_net)
+
+
+class _PathPolicyMixin:
+    """Adds a ``critic_paths`` argument and builds the critic from it."""
+
+    def _init_paths(self, critic_paths: dict | None) -> None:
+        self.critic_paths = dict(CriticPaths(**critic_paths)) if critic_paths else None
+
+    def make_critic(self, features_extractor=None):
+        if self.critic_paths is None:
+            return super().make_critic(features_extractor)
+        critic_kwargs = self._update_features_extractor(self.critic_kwargs, features_extractor)
+        return PathContinuousCritic(**critic_kwargs, paths=self.critic_paths).to(self.device)
+
+    def _get_constructor_parameters(self) -> dict[str, Any]:
+        data = super()._get_constructor_parameters()
+        data["critic_paths"] = self.critic_paths
+        return data
+
+
+class TD3PathPolicy(_PathPolicyMixin, TD3Policy):
+    """TD3/DDPG policy whose critic has observation and action paths (``critic_paths``)."""
+
+    def __init__(self, *args, critic_paths: dict | None = None, **kwargs):
+        self._init_paths(critic_paths)
+        super().__init__(*args, **kwargs)
+
+
+class SACPathPolicy(_PathPolicyMixin, SACPolicy):
+    """SAC policy whose critic has observation and action paths (``critic_paths``)."""
+
+    def __init__(self, *args, critic_paths: dict | None = None, **kwargs):
+        self._init_paths(critic_paths)
+        super().__init__(*args, **kwargs)
+
+
+def describe(module: nn.Module, name: str | None = None) -> str:
+    """A short printed summary: each layer with its learnable parameter count, and the total."""
+    lines = [f"{name or type(module).__name__}"]
+    total = 0
+    for layer_name, layer in module.named_modules():
+        if isinstance(layer, nn.Linear):
+            n = sum(p.numel() for p in layer.parameters())
+            total += n
+            lines.append(f"  {layer_name:<28} Linear({layer.in_features:>4} -> {layer.out_features:<4})  {n:>8,d}")
+        elif isinstance(layer, (nn.ReLU, nn.Tanh)) and layer_name:
+            lines.append(f"  {layer_name:<28} {type(layer).__name__}")
+    lines.append(f"  learnable parameters: {total:,d} ({total / 1000:.1f}k)")
+    return "\n".join(lines)

@@ -1,0 +1,21 @@
+"""The course's environments, one module each; ``register_envs`` registers them with Gymnasium."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+
+from .water_tank import WaterTankEnv
+
+__all__ = ["ENV_SPECS", "WaterTankEnv", "register_envs"]
+
+#: env id -> (entry point, max_episode_steps). Registration lives in this one place.
+ENV_SPECS: dict[str, tuple[str, int]] = {
+    "course_lib/WaterTank-v0": ("course_lib.envs.water_tank:WaterTankEnv", 100),
+}
+
+
+def register_envs() -> None:
+    """Register every course environment under the ``course_lib/`` namespace (idempotent)."""
+    for env_id, (entry_point, max_steps) in ENV_SPECS.items():
+        if env_id not in gym.registry:
+            gym.register(id=env_id, entry_point=entry_point, max_episode_steps=max_steps)

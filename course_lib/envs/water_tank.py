@@ -1,0 +1,188 @@
+"""Water tank level control with a reward generated from a step-response requirement."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from ._checks import check_action
+
+__all__ = ["WaterTankEnv", "TankParameters", "watertank_requirement", "watertank_reward"]
+
+
+class TankParameters:
+    """Physical constants of the tank: ``A dH/dt = b V - a sqrt(H)``."""
+
+    a = 2.0  # outflow coefficient (m^2.5/s): flow out through the valve = a * sqrt(H)
+    b = 5.0  # pump coefficient (m^3/(s V)): flow in = b * V
+    A = 20.0  # cross-section of the tank (m^2)
+    v_min = 0.0  # pump voltage range (V): the pump cannot run backwards ...
+    v_max = 5.0  # ... and its drive saturates at 5 V: about 9x the 0.57 V that holds 2 m
+
+
+def tank_derivative(h: float, v: float, p=TankParameters) -> float:
+    """dH/dt (m/s) at level ``h`` (m) and pump voltage ``v`` (V)."""
+    return (p.b * v - p.a * math.sqrt(max(h, 0.0))) / p.A
+
+
+def integrate_tank(h: float, v: float, dt: float, substeps: int = 10, p=TankParameters) -> float:
+    """Level after ``dt`` seconds at constant voltage (RK4, ``substeps`` steps, level >= 0)."""
+    step = dt / substeps
+    for _ in range(substeps):
+        k1 = tank_derivative(h, v, p)
+        k2 = tank_derivative(h + 0.5 * step * k1, v, p)
+        k3 = tank_derivative(h + 0.5 * step * k2, v, p)
+        k4 = tank_derivative(h + step * k3, v, p)
+        h = max(0.0, h + step / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4))  # a tank cannot hold < 0 m
+    return h
+
+
+def watertank_requirement(h0: float = 1.0, hf: float = 2.0):
+    """The lesson's requirement: 80 % of the step by 2 s, within 2 % from 5 s, 10 % over, 5 % under."""
+    from ..rewards import StepResponseSpec
+
+    return StepResponseSpec(
+        initial_value=h0,
+        final_value=hf,
+        step_time=0.0,
+        rise_time=2.0,
+        percent_rise=80.0,
+        settling_time=5.0,
+        percent_settling=2.0,
+        percent_overshoot=10.0,
+        percent_undershoot=5.0,
+    )
+
+
+def watertank_reward(h0: float = 1.0, hf: float = 2.0, weight: float = 10.0, method: str = "quadratic"):
+    """The reward the lesson trains on: generated from the requirement, weight 10, quadratic."""
+    from ..rewards import generate_reward_function
+
+    return generate_reward_function(
+        watertank_requirement(h0, hf), weight=weight, method=method, signal="water level H (m)"
+    )
+
+
+class WaterTankEnv(gym.Env):
+    """Control the water level of a tank with a pump, after a step in the reference.
+
+    The tank follows ``A dH/dt = b V - a sqrt(H)`` with ``a = 2``, ``b = 5``, ``A = 20``
+    (:class:`TankParameters`), integrated with RK4 over each 0.1 s step; the level ``H`` never
+    goes below 0. At ``t = 0`` the reference steps from ``h0 = 1 m`` to ``hf = 2 m``; the tank
+    starts at ``h0``. An episode lasts 10 s (100 steps; no early termination).
+
+    **Observation** (``Box(6,)``, float32)
+
+    =====  ===========================================  ====
+    index  observation                                  unit
+    =====  ===========================================  ====
+    0      reference height now, ``ref(k)``             m
+    1      reference one step ago, ``ref(k-1)``         m
+    2      reference two steps ago, ``ref(k-2)``        m
+    3      reference three steps ago, ``ref(k-3)``      m
+    4      reference four steps ago, ``ref(k-4)``       m
+    5      level error ``err = ref(k) - H(k)``          m
+    =====  ===========================================  ====
+
+    Before the step the reference is ``h0``, so the history shows the step arriving. The
+    five references are the last five samples of the reference signal, and the error is the one
+    measurement the agent sees.
+
+    **Action** (``Box(1,)``): pump voltage ``V`` in volts, ``[0, 5]``. A pump pushes water
+    in, never out (``V >= 0``), and its drive saturates at 5 V. Holding 2 m takes
+    ``a sqrt(2) / b = 0.57 V``; at 5 V the level rises by about 1 m/s, so the range leaves
+    ample authority for the 2 s rise without being wildly oversized. The action is applied as
+    given: an action outside the range, of the wrong shape, or not finite raises
+    ``ValueError``.
+
+    **Reward**: ``reward_fn(H(k+1), t(k+1))``, by default the reward generated from the
+    lesson's step-response requirement with weight 10 and the quadratic exterior penalty
+    (:func:`watertank_reward`): 0 inside the bound envelope, ``-10 * distance**2`` outside.
+
+    **Info**: ``h`` (level after the step, m), ``t`` (time after the step, s), ``voltage``,
+    ``xmin`` and ``xmax`` (the requirement's bounds at ``t``; present when the reward has
+    ``bounds``), and ``reward_penalty`` (the reward, which is all penalty).
+
+    **Arguments**: ``h0``, ``hf`` (levels of the reference step, m), ``reward_fn`` (any
+    ``f(h, t) -> float``; ``None`` for the default), ``initial_level_noise`` (standard deviation
+    of a Gaussian perturbation of the starting level, m; 0 by default, as in the original).
+    """
+
+    metadata = {"render_modes": []}
+    Ts = 0.1  # agent sample time (s)
+    Tf = 10.0  # episode length (s)
+    HISTORY = 5  # reference samples in the observation
+
+    def __init__(
+        self,
+        h0: float = 1.0,
+        hf: float = 2.0,
+        reward_fn: Callable[[float, float], float] | None = None,
+        initial_level_noise: float = 0.0,
+        render_mode: str | None = None,
+    ):
+        if render_mode is not None:
+            raise ValueError("WaterTankEnv has no render modes; plot the response with course_lib.viz instead.")
+        if min(h0, hf) < 0:
+            raise ValueError("Tank levels h0 and hf must be >= 0 m.")
+        if initial_level_noise < 0:
+            raise ValueError("initial_level_noise is a standard deviation and must be >= 0.")
+        self.h0, self.hf = float(h0), float(hf)
+        self.reward_fn = reward_fn if reward_fn is not None else watertank_reward(self.h0, self.hf)
+        self.initial_level_noise = float(initial_level_noise)
+        self.max_steps = round(self.Tf / self.Ts)
+        p = TankParameters
+        self.action_space = spaces.Box(p.v_min, p.v_max, shape=(1,), dtype=np.float32)
+        # levels stay within a few tank heights in practice; the bounds are wide on purpose
+        self.observation_space = spaces.Box(-100.0, 100.0, shape=(6,), dtype=np.float32)
+        self._k = 0
+        self._h = self.h0
+
+    # ------------------------------------------------------------------ helpers
+    def reference(self, k: int) -> float:
+        """Reference height at step ``k`` (the step happens at ``k = 0``)."""
+        return self.hf if k >= 0 else self.h0
+
+    @property
+    def level(self) -> float:
+        """Current water level H (m)."""
+        return self._h
+
+    @property
+    def time(self) -> float:
+        """Current time (s)."""
+        return round(self._k * self.Ts, 10)
+
+    def _obs(self) -> np.ndarray:
+        refs = [self.reference(self._k - i) for i in range(self.HISTORY)]
+        return np.array([*refs, refs[0] - self._h], dtype=np.float32)
+
+    # ------------------------------------------------------------------ gym API
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        self._k = 0
+        h = self.h0
+        if self.initial_level_noise > 0:
+            h = max(0.0, h + self.initial_level_noise * float(self.np_random.standard_normal()))
+        if options and "h" in options:
+            h = float(options["h"])
+            if not (math.isfinite(h) and h >= 0):
+                raise ValueError(f"reset option 'h' must be a finite level >= 0 m, got {h}.")
+        self._h = h
+        return self._obs(), {"h": self._h, "t": self.time}
+
+    def step(self, action):
+        v = float(check_action(self.action_space, action, "WaterTankEnv")[0])
+        self._h = integrate_tank(self._h, v, self.Ts)
+        self._k += 1
+        t = self.time
+        reward = float(self.reward_fn(self._h, t))
+        info = {"h": self._h, "t": t, "voltage": v, "reward_penalty": reward}
+        if hasattr(self.reward_fn, "bounds"):
+            info["xmin"], info["xmax"] = self.reward_fn.bounds(t)
+        truncated = self._k >= self.max_steps
+        return self._obs(), reward, False, truncated, info

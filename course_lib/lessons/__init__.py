@@ -1,0 +1,64 @@
+"""One record per lesson: the CLI, README table, benchmarks, tests and notebooks all read it."""
+
+from __future__ import annotations
+
+import importlib
+from dataclasses import dataclass
+
+__all__ = ["Bar", "Lesson", "LESSONS", "get_lesson"]
+
+
+@dataclass(frozen=True)
+class Bar:
+    """A lesson's success bar, as a person would state it."""
+
+    description: str
+    episodes: int  # evaluation episodes the bar is measured over
+
+
+@dataclass(frozen=True)
+class Lesson:
+    """Everything that is per lesson.
+
+    ``module`` is the lesson's helper module in :mod:`course_lib.lessons`; it provides
+    ``make_env(**kwargs)``, ``evaluate(agent, episodes, seed) -> dict`` (with a boolean
+    ``passed``) and ``simulate(agent) -> dict`` (a recorded episode).
+    """
+
+    name: str
+    title: str
+    env_id: str
+    algorithm: str
+    pretrained: str
+    notebook: str
+    bar: Bar
+    module: str
+
+    @property
+    def helpers(self):
+        return importlib.import_module(f"course_lib.lessons.{self.module}")
+
+
+LESSONS: dict[str, Lesson] = {
+    "watertank": Lesson(
+        name="watertank",
+        title="Reward generation for a water tank",
+        env_id="course_lib/WaterTank-v0",
+        algorithm="td3",
+        pretrained="watertank_td3",
+        notebook="04_watertank_reward_generation.ipynb",
+        bar=Bar(
+            "greedy step response meets the requirement: >= 80 % of the step by 2 s, within 2 % "
+            "of the step around 2 m from 5 s on, overshoot <= 10 %, undershoot <= 5 %",
+            episodes=1,
+        ),
+        module="watertank",
+    ),
+}
+
+
+def get_lesson(name: str) -> Lesson:
+    """The lesson called ``name``, or a ``KeyError`` listing the lessons there are."""
+    if name not in LESSONS:
+        raise KeyError(f"Unknown lesson {name!r}. Lessons: {', '.join(LESSONS)}.")
+    return LESSONS[name]

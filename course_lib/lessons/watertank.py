@@ -1,0 +1,96 @@
+"""Lesson 4 helpers: closed-loop step responses of the water tank and the requirement check."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+
+from ..envs.water_tank import TankParameters, watertank_requirement
+
+__all__ = ["ENV_ID", "make_env", "simulate", "evaluate", "steady_state_voltage", "mpc_reward_along", "format_metrics"]
+
+ENV_ID = "course_lib/WaterTank-v0"
+
+
+def make_env(**kwargs) -> gym.Env:
+    return gym.make(ENV_ID, **kwargs)
+
+
+def simulate(agent, env: gym.Env | None = None, seed: int | None = 0, deterministic: bool = True) -> dict:
+    """One closed-loop episode; returns arrays ``t``, ``h`` (level), ``v`` (voltage), ``reward``,
+    ``xmin``, ``xmax`` and the requirement ``metrics`` (a dict).
+
+    ``agent`` is anything with SB3's ``predict(obs, deterministic=...)``.
+    """
+    env = env or make_env()
+    obs, info = env.reset(seed=seed)
+    t, h, v, r, lo, hi = [info["t"]], [info["h"]], [], [], [], []
+    done = False
+    while not done:
+        action, _ = agent.predict(obs, deterministic=deterministic)
+        obs, reward, terminated, truncated, info = env.step(action)
+        t.append(info["t"]), h.append(info["h"]), v.append(info["voltage"]), r.append(reward)
+        lo.append(info.get("xmin", -np.inf)), hi.append(info.get("xmax", np.inf))
+        done = terminated or truncated
+    spec = watertank_requirement(env.unwrapped.h0, env.unwrapped.hf)
+    t_arr, h_arr = np.array(t), np.array(h)
+    return {
+        "t": t_arr,
+        "h": h_arr,
+        "v": np.array(v),
+        "reward": np.array(r),
+        "xmin": np.array(lo),
+        "xmax": np.array(hi),
+        "return": float(np.sum(r)),
+        "metrics": spec.metrics(t_arr[1:], h_arr[1:]).as_dict(),  # samples after each step
+    }
+
+
+def evaluate(agent, episodes: int = 1, seed: int = 0) -> dict:
+    """The lesson's bar: the greedy step response meets the requirement (and returns 0)."""
+    runs = [simulate(agent, seed=seed + i) for i in range(episodes)]
+    passed = all(run["metrics"]["meets_requirement"] for run in runs)
+    return {
+        "passed": bool(passed),
+        "episodes": episodes,
+        "returns": [run["return"] for run in runs],
+        "metrics": runs[0]["metrics"],
+    }
+
+
+def steady_state_voltage(h: float, p=TankParameters) -> float:
+    """Pump voltage (V) that holds the level at ``h`` (m): inflow ``b V`` equals outflow ``a sqrt(h)``."""
+    if h < 0:
+        raise ValueError(f"A tank level is >= 0 m, got {h}.")
+    return p.a * float(np.sqrt(h)) / p.b
+
+
+def mpc_reward_along(reward, run: dict, ref: float, v_before: float) -> dict[str, np.ndarray]:
+    """Score a recorded episode with an MPC-style reward, one value per step.
+
+    Step ``k`` applied ``run["v"][k]`` and reached ``run["h"][k + 1]``, so it is scored as
+    ``reward(y=h[k+1], ref_y=ref, mv=v[k], last_mv=v[k-1])``; the first step's previous voltage
+    is ``v_before`` (e.g. :func:`steady_state_voltage` of the starting level).
+
+    ``reward`` is a :class:`~course_lib.rewards.GeneratedMPCReward` (anything with
+    ``terms(y, ref_y, mv, last_mv)`` returning a dict). Returns one array per term, plus
+    ``"reward"`` (minus the sum of the terms) per step.
+    """
+    v = np.asarray(run["v"], dtype=float)
+    h = np.asarray(run["h"], dtype=float)[1:]
+    last = np.r_[v_before, v[:-1]]
+    rows = [reward.terms(hk, ref, vk, lk) for hk, vk, lk in zip(h, v, last)]
+    out = {name: np.array([row[name] for row in rows]) for name in rows[0]}
+    out["reward"] = -np.sum([out[name] for name in rows[0]], axis=0)
+    return out
+
+
+def format_metrics(metrics: dict) -> str:
+    """One printable line from a run's requirement ``metrics`` (as :func:`simulate` returns them)."""
+    m = metrics
+    verdict = "meets the requirement" if m["meets_requirement"] else "violates the requirement"
+    return (
+        f"rise time {m['rise_time']:.2f} s, settling time {m['settling_time']:.2f} s, "
+        f"overshoot {m['overshoot']:.1f} %, undershoot {m['undershoot']:.1f} %, "
+        f"final level {m['final_value']:.3f} m: {verdict}"
+    )

@@ -1,0 +1,18 @@
+"""The original toolbox's training vocabulary, driving SB3 through callbacks."""
+
+from .callbacks import TrainingMonitor, evaluate_policy_returns
+from .options import CRITERIA, Evaluator, TrainingOptions
+from .results import TrainingResult
+from .train import SHORT_MODE_STEPS, short_mode, train
+
+__all__ = [
+    "CRITERIA",
+    "SHORT_MODE_STEPS",
+    "Evaluator",
+    "TrainingMonitor",
+    "TrainingOptions",
+    "TrainingResult",
+    "evaluate_policy_returns",
+    "short_mode",
+    "train",
+]

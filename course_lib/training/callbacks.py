@@ -1,0 +1,176 @@
+"""SB3 callbacks that carry the original's training options: episodes, evaluation, stopping,
+saving, checkpoints, the data logger and the progress bar."""
+
+from __future__ import annotations
+
+import json
+import math
+import pathlib
+import time
+
+import numpy as np
+from stable_baselines3.common.callbacks import BaseCallback
+
+from .options import Evaluator, TrainingOptions, criterion_value
+from .results import TrainingResult
+
+__all__ = ["TrainingMonitor", "evaluate_policy_returns", "CHECKPOINT_FILES"]
+
+#: Files of a checkpoint directory.
+CHECKPOINT_FILES = {"agent": "agent.zip", "buffer": "replay_buffer.pkl", "result": "result.json", "state": "state.json"}
+
+
+def evaluate_policy_returns(agent, env, num_episodes: int, max_steps: int, seeds=None) -> list[float]:
+    """Greedy (deterministic) returns of ``agent`` on ``env``, one per episode."""
+    returns = []
+    for i in range(num_episodes):
+        obs, _ = env.reset(seed=None if seeds is None else int(seeds[i]))
+        total = 0.0
+        for _ in range(max_steps):
+            action, _ = agent.predict(obs, deterministic=True)
+            obs, reward, terminated, truncated, _ = env.step(action)
+            total += float(reward)
+            if terminated or truncated:
+                break
+        returns.append(total)
+    return returns
+
+
+class TrainingMonitor(BaseCallback):
+    """One callback for the whole training-options vocabulary.
+
+    After each finished episode it records the episode in a :class:`TrainingResult` (the data
+    logger), logs ``charts/*`` and ``losses/*`` scalars to SB3's logger, runs the
+    :class:`Evaluator` when due, saves the agent when the save criterion is met, writes a
+    checkpoint when due, updates the progress bar and stops training when the stop criterion
+    is met or ``max_episodes`` is reached.
+    """
+
+    def __init__(
+        self,
+        options: TrainingOptions,
+        result: TrainingResult,
+        evaluator: Evaluator | None = None,
+        eval_env=None,
+        checkpoint_dir=None,
+        progress_bar: bool = True,
+        max_episodes: int | None = None,
+        verbose: int = 0,
+    ):
+        super().__init__(verbose)
+        self.options, self.result, self.evaluator, self.eval_env = options, result, evaluator, eval_env
+        self.checkpoint_dir = pathlib.Path(checkpoint_dir) if checkpoint_dir else None
+        self.max_episodes = max_episodes or options.max_episodes
+        self.show_progress = progress_bar
+        self._bar = None
+        self._checkpoint_due = False
+        self._reset_episode()
+
+    # ------------------------------------------------------------------ episode bookkeeping
+    def _reset_episode(self):
+        self._ep_reward, self._ep_steps = 0.0, 0
+        self._actor_losses, self._critic_losses = [], []
+
+    def _on_training_start(self) -> None:
+        self._t0 = time.perf_counter()
+        self._wall0 = self.result.wall_time_s
+        if self.show_progress:
+            from tqdm.auto import tqdm
+
+            self._bar = tqdm(total=self.max_episodes, initial=self.result.episodes, unit="episode", desc="training")
+
+    def _on_training_end(self) -> None:
+        self.result.wall_time_s = self._wall0 + time.perf_counter() - self._t0
+        if self._bar is not None:
+            self._bar.close()
+
+    def _on_step(self) -> bool:
+        if len(self.locals["dones"]) != 1:
+            raise ValueError("TrainingMonitor counts episodes of a single environment; use n_envs=1.")
+        self._ep_reward += float(self.locals["rewards"][0])
+        self._ep_steps += 1
+        values = self.model.logger.name_to_value
+        if "train/actor_loss" in values:
+            self._actor_losses.append(float(values["train/actor_loss"]))
+        if "train/critic_loss" in values:
+            self._critic_losses.append(float(values["train/critic_loss"]))
+        if not self.locals["dones"][0]:
+            return True
+        return self._on_episode_end()
+
+    def _on_episode_end(self) -> bool:
+        r = self.result
+        mean = lambda v: float(np.mean(v)) if v else math.nan  # noqa: E731
+        r.add_episode(self._ep_reward, self._ep_steps, self.num_timesteps, mean(self._actor_losses), mean(self._critic_losses))
+        self._reset_episode()
+        log = self.model.logger
+        log.record("charts/episode_reward", r.episode_rewards[-1])
+        log.record("charts/average_reward", r.average_rewards[-1])
+        log.record("charts/episode_steps", r.episode_steps[-1])
+        log.record("losses/actor", r.actor_losses[-1])
+        log.record("losses/critic", r.critic_losses[-1])
+        ev = self.evaluator
+        if ev is not None and self.eval_env is not None and r.episodes % ev.evaluation_frequency == 0:
+            seeds = None
+            if ev.seed is not None:
+                seeds = [ev.seed + 1000 * len(r.evaluation_statistics) + i for i in range(ev.num_episodes)]
+            returns = evaluate_policy_returns(self.model, self.eval_env, ev.num_episodes, self.options.max_steps_per_episode, seeds)
+            r.add_evaluation(r.episodes, ev.summarise(returns), returns)
+            log.record("charts/evaluation_statistic", r.evaluation_statistics[-1])
+        o = self.options
+        save_value = criterion_value(o.save_agent_criteria, r)
+        if save_value is not None and save_value >= o.save_agent_value:
+            folder = pathlib.Path(o.save_agent_directory)
+            folder.mkdir(parents=True, exist_ok=True)
+            self.model.save(folder / f"Agent{r.episodes}.zip")
+        stop_value = criterion_value(o.stop_training_criteria, r)
+        stop = stop_value is not None and stop_value >= o.stop_training_value
+        if stop:
+            r.stop_reason = f"{o.stop_training_criteria} {stop_value:.4g} >= {o.stop_training_value:.4g}"
+        elif r.episodes >= self.max_episodes:
+            r.stop_reason = f"reached {r.episodes} episodes"
+        if self._bar is not None:
+            post = {"reward": f"{r.episode_rewards[-1]:.3g}", "avg": f"{r.average_rewards[-1]:.3g}"}
+            if r.evaluation_statistics:
+                post["eval"] = f"{r.evaluation_statistics[-1]:.3g}"
+            self._bar.set_postfix(post, refresh=False)
+            self._bar.update(1)
+        log.dump(self.num_timesteps)
+        finished = bool(r.stop_reason)
+        if finished:
+            # SB3 stores a step's transition only after on_step returns True; store this last
+            # one ourselves (SB3's own call) so that neither the buffer nor a checkpoint loses it.
+            if getattr(self.model, "replay_buffer", None) is not None:
+                loc = self.locals
+                self.model._store_transition(self.model.replay_buffer, loc["buffer_actions"], loc["new_obs"], loc["rewards"], loc["dones"], loc["infos"])
+            if self.checkpoint_dir is not None:
+                self.save_checkpoint()
+        elif self.checkpoint_dir is not None and r.episodes % o.checkpoint_frequency == 0:
+            self._checkpoint_due = True  # written in _on_rollout_end, once the transition is stored
+        return not finished
+
+    def _on_rollout_end(self) -> None:
+        if self._checkpoint_due:
+            self._checkpoint_due = False
+            self.save_checkpoint()
+
+    # ------------------------------------------------------------------ checkpoints
+    def save_checkpoint(self) -> pathlib.Path:
+        """Agent, replay buffer, history and counters, written so that a crash mid-write is harmless."""
+        d = self.checkpoint_dir
+        d.mkdir(parents=True, exist_ok=True)
+        self.result.wall_time_s = self._wall0 + time.perf_counter() - self._t0
+        tmp = d / "tmp"
+        tmp.mkdir(exist_ok=True)
+        self.model.save(tmp / CHECKPOINT_FILES["agent"])
+        if getattr(self.model, "replay_buffer", None) is not None:
+            self.model.save_replay_buffer(tmp / CHECKPOINT_FILES["buffer"])
+        self.result.save(tmp / CHECKPOINT_FILES["result"])
+        state = {"num_timesteps": int(self.model.num_timesteps), "episodes": self.result.episodes, "options": self.options.as_dict()}
+        (tmp / CHECKPOINT_FILES["state"]).write_text(json.dumps(state, indent=1))
+        for name in CHECKPOINT_FILES.values():  # move into place: state.json last marks completion
+            if (tmp / name).exists() and name != CHECKPOINT_FILES["state"]:
+                (tmp / name).replace(d / name)
+        (tmp / CHECKPOINT_FILES["state"]).replace(d / CHECKPOINT_FILES["state"])
+        tmp.rmdir()
+        return d
