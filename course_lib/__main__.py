@@ -102,7 +102,9 @@ def cmd_train(args) -> int:
     agent = build_agent(lesson.algorithm, env, config=config, seed=args.seed)
     run_dir = pathlib.Path(args.run_dir or f"runs/{lesson.pretrained}_seed{args.seed}")
     t0 = time.perf_counter()
-    result = train(agent, options=options, evaluator=evaluator, checkpoint_dir=run_dir, resume=args.resume, progress_bar=not args.no_progress)
+    result = train(
+        agent, options=options, evaluator=evaluator, checkpoint_dir=run_dir, resume=args.resume, progress_bar=not args.no_progress
+    )
     wall = time.perf_counter() - t0
     agent.save(run_dir / "final.zip")
     result.save(run_dir / "final.result.json")
@@ -145,7 +147,9 @@ def cmd_train(args) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="python -m course_lib", description="rl-course lessons: train, simulate and evaluate agents.")
+    parser = argparse.ArgumentParser(
+        prog="python -m course_lib", description="rl-course lessons: train, simulate and evaluate agents."
+    )
     sub = parser.add_subparsers(dest="command", required=True)
     sub.add_parser("list", help="list the lessons").set_defaults(func=cmd_list)
 
@@ -159,14 +163,21 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--resume", action="store_true", help="continue from the last checkpoint in the run directory")
     p.add_argument("--run-dir", help="checkpoint directory (default runs/<pretrained>_seed<seed>)")
     p.add_argument("--max-episodes", type=int, help="override the config's maximum episodes")
-    p.add_argument("--publish", action="store_true", help="if the agent passes the bar, copy it to pretrained/ and update the manifest")
+    p.add_argument(
+        "--publish", action="store_true", help="if the agent passes the bar, copy it to pretrained/ and update the manifest"
+    )
     p.add_argument("--no-progress", action="store_true", help="no progress bar (for logs)")
     p.set_defaults(func=cmd_train)
 
-    for name, func, text in (("simulate", cmd_simulate, "run one episode and print its metrics"), ("evaluate", cmd_evaluate, "check the success bar")):
+    for name, func, text in (
+        ("simulate", cmd_simulate, "run one episode and print its metrics"),
+        ("evaluate", cmd_evaluate, "check the success bar"),
+    ):
         p = sub.add_parser(name, help=text)
         common(p)
-        p.add_argument("--agent", default="pretrained", help="'pretrained' (default), 'untrained', or a path to a saved agent .zip")
+        p.add_argument(
+            "--agent", default="pretrained", help="'pretrained' (default), 'untrained', or a path to a saved agent .zip"
+        )
         if name == "simulate":
             p.add_argument("--plot", help="save a figure of the episode to this file (png, svg, pdf)")
         else:

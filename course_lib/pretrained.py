@@ -104,7 +104,9 @@ def load_pretrained(name: str, env=None, directory=None):
     try:
         model = algo.load(path, env=env, device="cpu")
     except Exception as exc:  # a zip that passes the hash but SB3 can't read: version mismatch
-        raise PretrainedError(f"Could not load {path} with {algo.__name__}: {exc}. Versions used to train it: {entry.get('versions')}") from exc
+        raise PretrainedError(
+            f"Could not load {path} with {algo.__name__}: {exc}. Versions used to train it: {entry.get('versions')}"
+        ) from exc
     return configure_loaded(
         model,
         getattr(model, "gradient_threshold", 1.0),

@@ -126,8 +126,7 @@ def test_hand_computed_value():
     # y = 1.5 > 1 (weight 10), mv = 1 in [0, 2], move 1 > 0.5 (weight 2): penalty = 12
     t = r.terms(y=1.5, ref_y=3.5, mv=1.0, last_mv=0.0, ref_mv=2.0)
     assert t == pytest.approx(
-        {"tracking": 1.0, "mv": 0.0625, "mv_rate": 2.25, "output_penalty": 10.0, "mv_penalty": 0.0,
-         "mv_rate_penalty": 2.0}
+        {"tracking": 1.0, "mv": 0.0625, "mv_rate": 2.25, "output_penalty": 10.0, "mv_penalty": 0.0, "mv_rate_penalty": 2.0}
     )
     assert r([1.5], [3.5], [1.0], [0.0], [2.0]) == pytest.approx(-15.3125)
     # quadratic: 10 * 0.5^2 + 2 * 0.5^2 = 3
@@ -178,9 +177,7 @@ VIOLATIONS = [
 def test_each_violation_adds_its_penalty(bound, index, value, weight, method):
     spec = two_by_two(method)
     # no quadratic cost, so only the penalties remain
-    spec = MPCSpec(
-        **{**spec.__dict__, "output_weights": [0.0, 0.0], "mv_weights": [0.0, 0.0], "mv_rate_weights": [0.0, 0.0]}
-    )
+    spec = MPCSpec(**{**spec.__dict__, "output_weights": [0.0, 0.0], "mv_weights": [0.0, 0.0], "mv_rate_weights": [0.0, 0.0]})
     r = generate_mpc_reward_function(spec)
     y, mv, last_mv = np.array([0.0, 0.0]), np.array([1.0, 1.0]), np.array([1.0, 1.0])
     if bound.startswith("output"):

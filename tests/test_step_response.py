@@ -58,12 +58,20 @@ def test_step_time_shifts_everything():
 
 def test_levels_by_hand():
     lv = SPEC.levels()
-    assert lv == pytest.approx({"min_rise": 1.8, "max_settling": 2.02, "min_settling": 1.98, "max_overshoot": 2.1, "min_undershoot": 0.95})
+    assert lv == pytest.approx(
+        {"min_rise": 1.8, "max_settling": 2.02, "min_settling": 1.98, "max_overshoot": 2.1, "min_undershoot": 0.95}
+    )
 
 
 @pytest.mark.parametrize(
     "kwargs",
-    [dict(initial_value=1, final_value=1), dict(rise_time=6, settling_time=5), dict(percent_rise=0), dict(percent_overshoot=-1), dict(step_time=math.nan)],
+    [
+        dict(initial_value=1, final_value=1),
+        dict(rise_time=6, settling_time=5),
+        dict(percent_rise=0),
+        dict(percent_overshoot=-1),
+        dict(step_time=math.nan),
+    ],
 )
 def test_bad_specs(kwargs):
     with pytest.raises(ValueError):
@@ -83,7 +91,10 @@ def test_metrics_of_a_known_response():
 
 
 class TestGeneratedReward:
-    @pytest.mark.parametrize("method,params", [("step", {}), ("quadratic", {}), ("hyperbolic", {"lam": 2.0, "tau": 0.2}), ("barrier", {"curvature": 0.3})])
+    @pytest.mark.parametrize(
+        "method,params",
+        [("step", {}), ("quadratic", {}), ("hyperbolic", {"lam": 2.0, "tau": 0.2}), ("barrier", {"curvature": 0.3})],
+    )
     @pytest.mark.parametrize("spec", [SPEC, DOWN], ids=["up", "down"])
     def test_source_agrees_with_callable(self, tmp_path, method, params, spec):
         gen = generate_reward_function(spec, weight=3.0, method=method, **params)

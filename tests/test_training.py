@@ -104,7 +104,13 @@ def test_option_validation():
 
 @pytest.mark.parametrize(
     "criterion,value,expect_episodes",
-    [("EpisodeCount", 3, 3), ("GlobalStepCount", 250, 3), ("EpisodeReward", -math.inf, 1), ("AverageSteps", 100, 1), ("None", 0, 4)],
+    [
+        ("EpisodeCount", 3, 3),
+        ("GlobalStepCount", 250, 3),
+        ("EpisodeReward", -math.inf, 1),
+        ("AverageSteps", 100, 1),
+        ("None", 0, 4),
+    ],
 )
 def test_stop_criteria(criterion, value, expect_episodes):
     agent = small_agent()
@@ -117,15 +123,24 @@ def test_stop_criteria(criterion, value, expect_episodes):
 
 def test_max_steps_per_episode_shortens_episodes():
     agent = small_agent()
-    result = train(agent, options=TrainingOptions(max_episodes=3, max_steps_per_episode=30, stop_training_criteria="None"), progress_bar=False)
+    result = train(
+        agent,
+        options=TrainingOptions(max_episodes=3, max_steps_per_episode=30, stop_training_criteria="None"),
+        progress_bar=False,
+    )
     assert result.episode_steps == [30, 30, 30]
 
 
 def test_evaluator_and_logger(tmp_path):
     agent = small_agent(learning_starts=50)
     opts = TrainingOptions(
-        max_episodes=4, max_steps_per_episode=100, score_averaging_window_length=2, stop_training_criteria="None",
-        save_agent_criteria="EpisodeCount", save_agent_value=4, save_agent_directory=str(tmp_path / "saved"),
+        max_episodes=4,
+        max_steps_per_episode=100,
+        score_averaging_window_length=2,
+        stop_training_criteria="None",
+        save_agent_criteria="EpisodeCount",
+        save_agent_value=4,
+        save_agent_directory=str(tmp_path / "saved"),
     )
     result = train(agent, options=opts, evaluator=Evaluator(evaluation_frequency=2, num_episodes=2), progress_bar=False)
     assert result.evaluation_episodes == [2, 4]
@@ -145,7 +160,9 @@ def test_evaluator_and_logger(tmp_path):
 
 def test_evaluation_statistic_stop():
     agent = small_agent()
-    opts = TrainingOptions(max_episodes=6, max_steps_per_episode=100, stop_training_criteria="EvaluationStatistic", stop_training_value=-math.inf)
+    opts = TrainingOptions(
+        max_episodes=6, max_steps_per_episode=100, stop_training_criteria="EvaluationStatistic", stop_training_value=-math.inf
+    )
     result = train(agent, options=opts, evaluator=Evaluator(evaluation_frequency=2, num_episodes=1), progress_bar=False)
     assert result.episodes == 2 and "EvaluationStatistic" in result.stop_reason
 
@@ -160,7 +177,13 @@ def test_checkpoint_and_resume_keep_experience_and_history(tmp_path):
     fresh = small_agent(seed=1)  # a new process would start from a fresh agent
     longer = TrainingOptions(max_episodes=4, max_steps_per_episode=100, stop_training_criteria="None", checkpoint_frequency=1)
     # the resumed agent starts from the checkpoint, not from its own initial weights
-    resumed = train(fresh, options=TrainingOptions(**{**longer.as_dict(), "max_episodes": 2}), checkpoint_dir=tmp_path, resume=True, progress_bar=False)
+    resumed = train(
+        fresh,
+        options=TrainingOptions(**{**longer.as_dict(), "max_episodes": 2}),
+        checkpoint_dir=tmp_path,
+        resume=True,
+        progress_bar=False,
+    )
     assert resumed.episodes == 2
     for k, v in fresh.policy.state_dict().items():
         assert th.equal(v, weights[k]), k
@@ -174,7 +197,9 @@ def test_checkpoint_and_resume_keep_experience_and_history(tmp_path):
 
 def test_resume_without_checkpoint_says_so(tmp_path):
     with pytest.raises(FileNotFoundError, match="Nothing to resume"):
-        train(small_agent(), options=TrainingOptions(max_episodes=1, max_steps_per_episode=10), checkpoint_dir=tmp_path, resume=True)
+        train(
+            small_agent(), options=TrainingOptions(max_episodes=1, max_steps_per_episode=10), checkpoint_dir=tmp_path, resume=True
+        )
 
 
 def test_short_mode_caps_the_budget(monkeypatch):
@@ -189,7 +214,11 @@ def test_short_mode_caps_the_budget(monkeypatch):
 def test_seeded_training_is_deterministic():
     def run():
         agent = small_agent(seed=5, learning_starts=50)
-        res = train(agent, options=TrainingOptions(max_episodes=2, max_steps_per_episode=100, stop_training_criteria="None"), progress_bar=False)
+        res = train(
+            agent,
+            options=TrainingOptions(max_episodes=2, max_steps_per_episode=100, stop_training_criteria="None"),
+            progress_bar=False,
+        )
         return res.episode_rewards, agent.policy.actor.mu[0].weight.detach().clone()
 
     (r1, w1), (r2, w2) = run(), run()

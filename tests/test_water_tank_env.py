@@ -41,7 +41,7 @@ def test_observation_layout(env):
     np.testing.assert_allclose(obs, [2, 1, 1, 1, 1, 1.0])
     assert info["h"] == 1.0
     for _ in range(4):
-        obs, *_ , info = env.step([0.0])
+        obs, *_, info = env.step([0.0])
     np.testing.assert_allclose(obs[:5], [2, 2, 2, 2, 2])
     assert obs[5] == pytest.approx(2 - info["h"], abs=1e-6)
 
@@ -91,7 +91,7 @@ def test_reward_is_generated_requirement(env):
 def test_custom_reward_fn():
     env = WaterTankEnv(reward_fn=lambda h, t: h + t)
     env.reset(seed=0)
-    _, r, *_ , info = env.step([1.0])
+    _, r, *_, info = env.step([1.0])
     assert r == pytest.approx(info["h"] + 0.1)
 
 
@@ -112,7 +112,14 @@ def test_determinism_under_a_seed():
 
 @pytest.mark.parametrize(
     "action,match",
-    [([math.nan], "NaN"), ([1.0, 2.0], "shape"), (np.ones((1, 1)), "shape"), ([5.5], "outside"), ([-0.5], "outside"), (["a"], "numeric")],
+    [
+        ([math.nan], "NaN"),
+        ([1.0, 2.0], "shape"),
+        (np.ones((1, 1)), "shape"),
+        ([5.5], "outside"),
+        ([-0.5], "outside"),
+        (["a"], "numeric"),
+    ],
 )
 def test_bad_actions_raise(env, action, match):
     env.reset(seed=0)

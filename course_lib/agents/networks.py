@@ -23,7 +23,7 @@ __all__ = ["CriticPaths", "PathQNetwork", "PathContinuousCritic", "TD3PathPolicy
 
 def _mlp(sizes: list[int], activate_last: bool) -> list[nn.Module]:
     layers: list[nn.Module] = []
-    for i, (n_in, n_out) in enumerate(zip(sizes[:-1], sizes[1:])):
+    for i, (n_in, n_out) in enumerate(zip(sizes[:-1], sizes[1:], strict=True)):
         layers.append(nn.Linear(n_in, n_out))
         if i < len(sizes) - 2 or activate_last:
             layers.append(nn.ReLU())

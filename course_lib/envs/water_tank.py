@@ -62,9 +62,7 @@ def watertank_reward(h0: float = 1.0, hf: float = 2.0, weight: float = 10.0, met
     """The reward the lesson trains on: generated from the requirement, weight 10, quadratic."""
     from ..rewards import generate_reward_function
 
-    return generate_reward_function(
-        watertank_requirement(h0, hf), weight=weight, method=method, signal="water level H (m)"
-    )
+    return generate_reward_function(watertank_requirement(h0, hf), weight=weight, method=method, signal="water level H (m)")
 
 
 class WaterTankEnv(gym.Env):

@@ -79,7 +79,7 @@ def mpc_reward_along(reward, run: dict, ref: float, v_before: float) -> dict[str
     v = np.asarray(run["v"], dtype=float)
     h = np.asarray(run["h"], dtype=float)[1:]
     last = np.r_[v_before, v[:-1]]
-    rows = [reward.terms(hk, ref, vk, lk) for hk, vk, lk in zip(h, v, last)]
+    rows = [reward.terms(hk, ref, vk, lk) for hk, vk, lk in zip(h, v, last, strict=True)]
     out = {name: np.array([row[name] for row in rows]) for name in rows[0]}
     out["reward"] = -np.sum([out[name] for name in rows[0]], axis=0)
     return out

@@ -66,9 +66,7 @@ def _spec_vector(name: str, value, n: int | None, default: float | None = None) 
         raise ValueError(f"MPCSpec: {name} must be a 1-D sequence of numbers, got shape {arr.shape}.")
     if n is not None and arr.size != n:
         what = "output" if name.startswith("output") else "manipulated variable"
-        raise ValueError(
-            f"MPCSpec: {name} has {arr.size} element(s) but there are {n} {what}s; give one value per {what}."
-        )
+        raise ValueError(f"MPCSpec: {name} has {arr.size} element(s) but there are {n} {what}s; give one value per {what}.")
     if np.isnan(arr).any():
         raise ValueError(f"MPCSpec: {name} contains NaN; use -inf/inf for 'no bound' or a number.")
     return tuple(float(v) for v in arr)
@@ -155,16 +153,14 @@ class MPCSpec:
             values = getattr(self, name)
             if not all(math.isfinite(v) and v > 0 for v in values):
                 raise ValueError(
-                    f"MPCSpec: {name} must be finite and positive (typical ranges of the signals), "
-                    f"got {list(values)}."
+                    f"MPCSpec: {name} must be finite and positive (typical ranges of the signals), got {list(values)}."
                 )
         for prefix in ("output", "mv", "mv_rate"):
             lo, hi = getattr(self, f"{prefix}_min"), getattr(self, f"{prefix}_max")
-            for i, (a, b) in enumerate(zip(lo, hi)):
+            for i, (a, b) in enumerate(zip(lo, hi, strict=True)):
                 if a > b:
                     raise ValueError(
-                        f"MPCSpec: {prefix}_min[{i}] = {a} exceeds {prefix}_max[{i}] = {b}; "
-                        "swap them or widen the interval."
+                        f"MPCSpec: {prefix}_min[{i}] = {a} exceeds {prefix}_max[{i}] = {b}; swap them or widen the interval."
                     )
                 if a == math.inf or b == -math.inf:
                     raise ValueError(

@@ -114,7 +114,9 @@ class TrainingMonitor(BaseCallback):
             seeds = None
             if ev.seed is not None:
                 seeds = [ev.seed + 1000 * len(r.evaluation_statistics) + i for i in range(ev.num_episodes)]
-            returns = evaluate_policy_returns(self.model, self.eval_env, ev.num_episodes, self.options.max_steps_per_episode, seeds)
+            returns = evaluate_policy_returns(
+                self.model, self.eval_env, ev.num_episodes, self.options.max_steps_per_episode, seeds
+            )
             r.add_evaluation(r.episodes, ev.summarise(returns), returns)
             log.record("charts/evaluation_statistic", r.evaluation_statistics[-1])
         o = self.options
@@ -142,7 +144,9 @@ class TrainingMonitor(BaseCallback):
             # one ourselves (SB3's own call) so that neither the buffer nor a checkpoint loses it.
             if getattr(self.model, "replay_buffer", None) is not None:
                 loc = self.locals
-                self.model._store_transition(self.model.replay_buffer, loc["buffer_actions"], loc["new_obs"], loc["rewards"], loc["dones"], loc["infos"])
+                self.model._store_transition(
+                    self.model.replay_buffer, loc["buffer_actions"], loc["new_obs"], loc["rewards"], loc["dones"], loc["infos"]
+                )
             if self.checkpoint_dir is not None:
                 self.save_checkpoint()
         elif self.checkpoint_dir is not None and r.episodes % o.checkpoint_frequency == 0:
@@ -166,7 +170,11 @@ class TrainingMonitor(BaseCallback):
         if getattr(self.model, "replay_buffer", None) is not None:
             self.model.save_replay_buffer(tmp / CHECKPOINT_FILES["buffer"])
         self.result.save(tmp / CHECKPOINT_FILES["result"])
-        state = {"num_timesteps": int(self.model.num_timesteps), "episodes": self.result.episodes, "options": self.options.as_dict()}
+        state = {
+            "num_timesteps": int(self.model.num_timesteps),
+            "episodes": self.result.episodes,
+            "options": self.options.as_dict(),
+        }
         (tmp / CHECKPOINT_FILES["state"]).write_text(json.dumps(state, indent=1))
         for name in CHECKPOINT_FILES.values():  # move into place: state.json last marks completion
             if (tmp / name).exists() and name != CHECKPOINT_FILES["state"]:

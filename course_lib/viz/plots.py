@@ -23,7 +23,9 @@ def plot_training(result, ax=None, title: str | None = None):
     ax.plot(episodes, result.episode_rewards, color="tab:blue", alpha=0.45, lw=1, label="episode reward")
     ax.plot(episodes, result.average_rewards, color="tab:blue", lw=2, label=f"average reward ({result.window} episodes)")
     if result.evaluation_statistics:
-        ax.plot(result.evaluation_episodes, result.evaluation_statistics, "o-", color="tab:orange", ms=5, label="evaluation statistic")
+        ax.plot(
+            result.evaluation_episodes, result.evaluation_statistics, "o-", color="tab:orange", ms=5, label="evaluation statistic"
+        )
     ax.set_xlabel("episode")
     ax.set_ylabel("reward")
     rewards = np.asarray(result.episode_rewards + result.evaluation_statistics, dtype=float)

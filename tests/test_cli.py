@@ -1,0 +1,55 @@
+import subprocess
+import sys
+
+import pytest
+
+from course_lib.__main__ import main
+
+
+def run_cli(*args):
+    return subprocess.run([sys.executable, "-m", "course_lib", *args], capture_output=True, text=True, timeout=300)
+
+
+def test_help_lists_the_commands():
+    out = run_cli("--help")
+    assert out.returncode == 0
+    for word in ("train", "simulate", "evaluate", "list"):
+        assert word in out.stdout
+    train_help = run_cli("train", "--help").stdout
+    assert "--seed" in train_help and "--resume" in train_help and "--publish" in train_help
+
+
+def test_unknown_lesson_is_a_clear_error():
+    out = run_cli("train", "bogus", "--seed", "0")
+    assert out.returncode != 0
+    assert "unknown lesson 'bogus'" in out.stderr and "watertank" in out.stderr
+
+
+def test_list(capsys):
+    assert main(["list"]) == 0
+    assert "course_lib/WaterTank-v0" in capsys.readouterr().out
+
+
+def test_simulate_and_evaluate_pretrained(capsys, tmp_path):
+    assert main(["simulate", "watertank", "--plot", str(tmp_path / "run.png")]) == 0
+    out = capsys.readouterr().out
+    assert '"meets_requirement": true' in out
+    assert (tmp_path / "run.png").stat().st_size > 10_000
+    assert main(["evaluate", "watertank"]) == 0
+    assert "PASSED" in capsys.readouterr().out
+
+
+def test_evaluate_untrained_fails_the_bar(capsys):
+    assert main(["evaluate", "watertank", "--agent", "untrained"]) == 1
+    assert "FAILED" in capsys.readouterr().out
+
+
+def test_short_training_run_and_resume(tmp_path, monkeypatch, capsys):
+    monkeypatch.setenv("COURSE_SHORT", "1")
+    run_dir = tmp_path / "run"
+    assert main(["train", "watertank", "--seed", "0", "--run-dir", str(run_dir), "--no-progress"]) == 0
+    assert (run_dir / "final.zip").is_file() and (run_dir / "state.json").is_file()
+    assert main(["train", "watertank", "--seed", "0", "--run-dir", str(run_dir), "--no-progress", "--resume"]) == 0
+    assert "6 episodes" in capsys.readouterr().out  # 3 short-mode episodes, then 3 more
+    with pytest.raises(SystemExit, match="short mode"):
+        main(["train", "watertank", "--seed", "0", "--run-dir", str(run_dir), "--no-progress", "--publish"])
