@@ -5,7 +5,16 @@
 
 from __future__ import annotations
 
+import os
+
+import torch
+
 from .envs import register_envs
+
+# The course's networks are small: on a laptop or CI machine, one torch thread trains them faster
+# than several threads that compete for the same cores (see benchmarks/README.md).
+# COURSE_TORCH_THREADS=N chooses another number.
+torch.set_num_threads(int(os.environ.get("COURSE_TORCH_THREADS", "1")))
 
 register_envs()
 

@@ -124,5 +124,5 @@ def describe(module: nn.Module, name: str | None = None) -> str:
             lines.append(f"  {layer_name:<28} Linear({layer.in_features:>4} -> {layer.out_features:<4})  {n:>8,d}")
         elif isinstance(layer, (nn.ReLU, nn.Tanh)) and layer_name:
             lines.append(f"  {layer_name:<28} {type(layer).__name__}")
-    lines.append(f"  learnable parameters: {total:,d} ({total / 1000:.1f}k)")
+    lines.append(f"  learnable parameters: {total:,d} ({total // 100 / 10:.1f}k)")  # 18,577 -> 18.5k
     return "\n".join(lines)

@@ -1,6 +1,6 @@
 """Rewards generated from requirements: penalty functions, step-response and MPC specifications."""
 
-from .generate import PENALTY_METHODS, GeneratedReward, generate_reward_function, load_reward_function
+from .generate import PENALTY_METHODS, GeneratedReward, generate_reward_function, load_reward_function, penalty_function
 from .mpc import GeneratedMPCReward, MPCSpec, generate_mpc_reward_function
 from .penalties import barrier_penalty, exterior_penalty, hyperbolic_penalty
 from .step_response import StepResponseMetrics, StepResponseSpec
@@ -18,4 +18,5 @@ __all__ = [
     "generate_reward_function",
     "hyperbolic_penalty",
     "load_reward_function",
+    "penalty_function",
 ]

@@ -28,7 +28,7 @@ import numpy as np
 from .penalties import EXTERIOR_METHODS, barrier_penalty, exterior_penalty, hyperbolic_penalty
 from .step_response import StepResponseSpec
 
-__all__ = ["PENALTY_METHODS", "GeneratedReward", "generate_reward_function", "load_reward_function"]
+__all__ = ["PENALTY_METHODS", "GeneratedReward", "generate_reward_function", "load_reward_function", "penalty_function"]
 
 #: Penalty methods a generated reward can use.
 PENALTY_METHODS = (*EXTERIOR_METHODS, "hyperbolic", "barrier")
@@ -119,8 +119,8 @@ def reward(x, t):
     # hyperbolic_penalty(x, xmin, xmax, lam, tau), barrier_penalty(x, xmin, xmax, max_value, curvature).
     penalty = float(np.sum({penalty_call}))
 
-    # --- Reward ---------------------------------------------------------------------
-    return -weight * penalty
+    # --- Reward (0.0 - ... so that no penalty reads as 0.0, not -0.0) ---------------
+    return 0.0 - weight * penalty
 '''
 
 
@@ -145,7 +145,7 @@ class GeneratedReward:
 
     def __call__(self, x, t) -> float:
         xmin, xmax = self.spec.bounds(t)
-        return -self.weight * float(np.sum(self._penalty(x, xmin, xmax)))
+        return 0.0 - self.weight * float(np.sum(self._penalty(x, xmin, xmax)))
 
     @property
     def source(self) -> str:

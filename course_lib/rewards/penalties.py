@@ -126,5 +126,5 @@ def barrier_penalty(x, xmin, xmax, max_value: float = 1.0, curvature: float = 0.
         d_hi = np.where(hi_finite, (hi - xa) / r, 1.0)
         inside = (d_lo > 0) & (d_hi > 0)
         barrier = -curvature * np.log(np.where(inside, d_lo * d_hi, 1.0))
-    value = np.where(inside, np.clip(barrier, 0.0, max_value), max_value)
+    value = np.where(inside, np.clip(barrier, 0.0, max_value), max_value) + 0.0  # + 0.0: no -0.0
     return _out(value, x, xmin, xmax)

@@ -65,7 +65,7 @@ def plot_step_response(run: dict, spec=None, ax=None, title: str | None = None, 
         ax2.step(t[1:], run["v"], where="pre", color="tab:green", alpha=0.6, lw=1)
         ax2.set_ylabel("pump voltage (V)", color="tab:green")
         ax2.tick_params(axis="y", colors="tab:green")
-    ax.legend(loc="lower right")
+    ax.legend(loc="center right", fontsize=9, framealpha=0.9)
     m = run.get("metrics")
     if title is None and m:
         verdict = "meets" if m["meets_requirement"] else "violates"
