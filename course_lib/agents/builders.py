@@ -108,6 +108,11 @@ def build_agent(
         policy_kwargs["net_arch"] = {"pi": list(nets["actor"]), "qf": list(joint)}
         if isinstance(critic, dict) and (critic.get("observation") or critic.get("action")):
             policy_kwargs["critic_paths"] = {k: list(critic.get(k, [])) for k in ("observation", "action", "joint")}
+    if algorithm == "sac":
+        if nets.get("actor_mean_head"):
+            policy_kwargs["mean_head"] = list(nets["actor_mean_head"])
+        if nets.get("actor_std") == "softplus":
+            policy_kwargs["softplus_std"] = True
     if "exploration" in config and algorithm in ("td3", "ddpg"):
         dt = getattr(env.unwrapped, "Ts", None)
         agent_kwargs["action_noise"] = _exploration_noise(config["exploration"], env.action_space, dt)

@@ -18,7 +18,7 @@ from stable_baselines3.sac.policies import SACPolicy
 from stable_baselines3.td3.policies import TD3Policy
 from torch import nn
 
-__all__ = ["CriticPaths", "PathQNetwork", "PathContinuousCritic", "TD3PathPolicy", "SACPathPolicy", "describe"]
+__all__ = ["CriticPaths", "PathQNetwork", "PathContinuousCritic", "SoftplusLogStd", "TD3PathPolicy", "SACPathPolicy", "describe"]
 
 
 def _mlp(sizes: list[int], activate_last: bool) -> list[nn.Module]:
@@ -105,12 +105,49 @@ class TD3PathPolicy(_PathPolicyMixin, TD3Policy):
         super().__init__(*args, **kwargs)
 
 
-class SACPathPolicy(_PathPolicyMixin, SACPolicy):
-    """SAC policy whose critic has observation and action paths (``critic_paths``)."""
+class SoftplusLogStd(nn.Module):
+    """A standard-deviation head ``Linear -> ReLU -> softplus``, returned as a log std.
 
-    def __init__(self, *args, critic_paths: dict | None = None, **kwargs):
+    SB3's Gaussian actor expects ``log_std`` from its head; the originals compute the standard
+    deviation with a softplus layer. This head computes that standard deviation and hands SB3
+    its logarithm (SB3 then clamps it to [-20, 2] and exponentiates it back).
+    """
+
+    def __init__(self, in_features: int, action_dim: int, eps: float = 1e-6):
+        super().__init__()
+        self.linear = nn.Linear(in_features, action_dim)
+        self.eps = eps
+
+    def forward(self, latent: th.Tensor) -> th.Tensor:
+        std = nn.functional.softplus(th.relu(self.linear(latent))) + self.eps
+        return th.log(std)
+
+
+class SACPathPolicy(_PathPolicyMixin, SACPolicy):
+    """SAC policy whose critic has observation and action paths (``critic_paths``), and whose
+    actor optionally has a hidden mean head (``mean_head``) and a softplus std head
+    (``softplus_std=True``), as in the originals."""
+
+    def __init__(self, *args, critic_paths: dict | None = None, mean_head: list[int] | None = None, softplus_std: bool = False, **kwargs):
         self._init_paths(critic_paths)
+        self.mean_head = list(mean_head or [])
+        self.softplus_std = bool(softplus_std)
         super().__init__(*args, **kwargs)
+
+    def make_actor(self, features_extractor=None):
+        actor = super().make_actor(features_extractor)
+        latent = actor.mu.in_features
+        action_dim = actor.mu.out_features
+        if self.mean_head:
+            actor.mu = nn.Sequential(*_mlp([latent, *self.mean_head], activate_last=True), nn.Linear(self.mean_head[-1], action_dim)).to(self.device)
+        if self.softplus_std:
+            actor.log_std = SoftplusLogStd(latent, action_dim).to(self.device)
+        return actor
+
+    def _get_constructor_parameters(self) -> dict[str, Any]:
+        data = super()._get_constructor_parameters()
+        data.update(mean_head=self.mean_head, softplus_std=self.softplus_std)
+        return data
 
 
 def describe(module: nn.Module, name: str | None = None) -> str:

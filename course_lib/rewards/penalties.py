@@ -57,6 +57,12 @@ def exterior_penalty(x, xmin, xmax, method: str = "step"):
     """
     if method not in EXTERIOR_METHODS:
         raise ValueError(f"exterior_penalty: method must be one of {EXTERIOR_METHODS}, got {method!r}.")
+    if type(x) is float and type(xmin) is float and type(xmax) is float and xmin <= xmax:  # fast path
+        if x != x:
+            raise ValueError("penalty: x contains NaN; check the signal you pass in.")
+        if method == "step":
+            return 1.0 if (x < xmin or x > xmax) else 0.0
+        return (x - xmax) ** 2 if x > xmax else ((xmin - x) ** 2 if x < xmin else 0.0)
     xa, lo, hi = _as_arrays(x, xmin, xmax)
     if method == "step":
         value = ((xa < lo) | (xa > hi)).astype(float)

@@ -1,0 +1,29 @@
+# SAC hyperparameters, keyed by env id (rl-baselines3-zoo style).
+course_lib/KinovaBallBalance-v0:
+  agent:
+    actor_learning_rate: 1.0e-4   # as in the original
+    critic_learning_rate: 5.0e-4  # as in the original (also used for the entropy coefficient)
+    buffer_size: 1000000
+    batch_size: 300               # mini-batch, as in the original
+    learning_starts: 1000         # warm start: random actions before the first update
+    gamma: 0.99
+    tau: 0.005                    # target smoothing (not given by the original)
+    train_freq: 1
+    gradient_steps: 1
+    ent_coef: auto                # entropy weight tuned towards the target entropy
+  gradient_threshold: 1.0
+  networks:
+    actor: [128, 64]              # common trunk
+    actor_mean_head: [32]         # mean path: 32 units, then the action mean
+    actor_std: softplus           # std path: linear -> ReLU -> softplus
+    critic: {observation: [], action: [], joint: [128, 64, 32]}  # [obs, action] joined first
+  training:
+    max_episodes: 6000
+    max_steps_per_episode: 1000
+    score_averaging_window_length: 100
+    stop_training_criteria: EvaluationStatistic
+    stop_training_value: 700.0
+    checkpoint_frequency: 10
+  evaluator:
+    evaluation_frequency: 10      # the original evaluates every 100 episodes; 10 finds the bar sooner
+    num_episodes: 5
