@@ -128,7 +128,9 @@ class SACPathPolicy(_PathPolicyMixin, SACPolicy):
     actor optionally has a hidden mean head (``mean_head``) and a softplus std head
     (``softplus_std=True``), as in the originals."""
 
-    def __init__(self, *args, critic_paths: dict | None = None, mean_head: list[int] | None = None, softplus_std: bool = False, **kwargs):
+    def __init__(
+        self, *args, critic_paths: dict | None = None, mean_head: list[int] | None = None, softplus_std: bool = False, **kwargs
+    ):
         self._init_paths(critic_paths)
         self.mean_head = list(mean_head or [])
         self.softplus_std = bool(softplus_std)
@@ -139,7 +141,9 @@ class SACPathPolicy(_PathPolicyMixin, SACPolicy):
         latent = actor.mu.in_features
         action_dim = actor.mu.out_features
         if self.mean_head:
-            actor.mu = nn.Sequential(*_mlp([latent, *self.mean_head], activate_last=True), nn.Linear(self.mean_head[-1], action_dim)).to(self.device)
+            actor.mu = nn.Sequential(
+                *_mlp([latent, *self.mean_head], activate_last=True), nn.Linear(self.mean_head[-1], action_dim)
+            ).to(self.device)
         if self.softplus_std:
             actor.log_std = SoftplusLogStd(latent, action_dim).to(self.device)
         return actor

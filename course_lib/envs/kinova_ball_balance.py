@@ -1,0 +1,298 @@
+"""Kinova Gen3 arm balancing a ping-pong ball on a plate (MuJoCo)."""
+
+from __future__ import annotations
+
+import math
+
+import mujoco
+import numpy as np
+from gymnasium import spaces
+
+from .mujoco_base import MujocoLessonEnv
+
+__all__ = ["KinovaBallBalanceEnv", "BallParameters", "hollow_sphere_inertia"]
+
+# Model element names (models/kinova_gen3/ball_balance.xml)
+PLATE_BODY = "plate"
+PLATE_SITE = "plate_center"  # centre of the plate's top surface
+BALL_BODY = "ball"
+BALL_JOINT = "ball_free"
+BALL_GEOM = "ball"
+WRIST_JOINT, HAND_JOINT = "joint_6", "joint_7"
+WRIST_ACTUATOR, HAND_ACTUATOR = "wrist_torque", "hand_torque"
+NOMINAL_KEY = "nominal"
+
+
+class BallParameters:
+    """The ping-pong ball of the original."""
+
+    radius = 0.02  # m
+    mass = 0.0027  # kg
+    shell = 0.0002  # m, wall thickness of the hollow ball
+
+
+def hollow_sphere_inertia(radius: float, mass: float, shell: float = BallParameters.shell) -> float:
+    """Moment of inertia (kg m^2) of a spherical shell of outer ``radius`` and wall ``shell``."""
+    ro, ri = radius, max(radius - shell, 0.0)
+    return 0.4 * mass * (ro**5 - ri**5) / (ro**3 - ri**3)
+
+
+class KinovaBallBalanceEnv(MujocoLessonEnv):
+    """Balance a ping-pong ball at the centre of a plate held by a Kinova Gen3 arm.
+
+    Joints 1-5 of the arm are fixed; the agent drives joint 6 (wrist: pitches the plate) and
+    joint 7 (hand: rolls the plate) with torques. The arm and plate are gravity-compensated by
+    MuJoCo (``gravcomp``), so the agent's torques accelerate the plate and do not have to hold
+    it up. Physics runs at the model's timestep; the agent acts every ``Ts = 0.01 s``, for at
+    most 1000 steps (10 s).
+
+    **Observation** (``Box(22,)``, float32)
+
+    =====  ============================================================  ===========
+    index  observation                                                   unit
+    =====  ============================================================  ===========
+    0, 1   sin, cos of the wrist joint angle q6                          -
+    2, 3   sin, cos of the hand joint angle q7                           -
+    4, 5   joint velocities dq6, dq7                                     rad/s
+    6, 7   ball x, y from the plate centre, in the plate's frame          m
+    8, 9   their rates dx, dy                                            m/s
+    10-13  plate orientation quaternion (w, x, y, z), world frame        -
+    14-17  its time derivative                                           1/s
+    18, 19 torques of the previous step, tau6, tau7                      N m
+    20     ball radius                                                   m
+    21     ball mass                                                     kg
+    =====  ============================================================  ===========
+
+    **Action** (``Box(2,)`` in ``[-1, 1]``): normalised torques of joints 6 and 7, scaled by
+    ``TORQUE_LIMIT`` (N m) on top of the gravity compensation. Actions outside ``[-1, 1]``,
+    of the wrong shape or not finite raise ``ValueError``.
+
+    **Reward** ``R = R_ball - R_plate - R_control``, each term in ``info``:
+
+    * ``R_ball = exp(-BALL_REWARD_GAIN * d^2)``, ``d`` the ball's distance from the plate
+      centre (m): 1 at the centre, 0.61 at 5 cm, 0.14 at 10 cm;
+    * ``R_plate = PLATE_PENALTY * (roll^2 + pitch^2 + yaw^2)``, the plate's angles (rad)
+      relative to its level nominal orientation;
+    * ``R_control = CONTROL_PENALTY * (tau6^2 + tau7^2)`` in N m.
+
+    A centred ball on a level, quiet plate earns about 1 per step, 1000 per episode.
+
+    **Termination**: the ball leaves the plate (its centre is outside the plate's square, or
+    it has fallen below the plate's top surface). Truncation after 1000 steps.
+
+    **Reset**: joints 6 and 7 at -65 deg and -90 deg, each plus a uniform +/- 5 deg; the ball
+    at rest on the plate at ``(x0, y0)`` uniform in ``[-0.1, 0.1]`` m from the centre, or at
+    ``options["ball_position"]``. With ``randomize_ball=True`` the radius and mass are drawn
+    at each reset within ``+/- ball_randomization`` (relative) of their nominal values.
+
+    **Arguments**: ``ball_radius`` (m), ``ball_mass`` (kg), ``randomize_ball``,
+    ``ball_randomization``, ``render_mode="rgb_array"`` (headless rendering needs
+    ``MUJOCO_GL=egl`` on machines without a display).
+    """
+
+    MODEL_FILE = "kinova_gen3/ball_balance.xml"
+    SAMPLE_TIME = 0.01  # s, agent step
+    MAX_STEPS = 1000  # 10 s
+    TORQUE_LIMIT = 1.0  # N m at |action| = 1, on top of gravity compensation
+    Q6_NOMINAL, Q7_NOMINAL = math.radians(-65.0), math.radians(-90.0)
+    JOINT_RESET_RANGE = math.radians(5.0)  # uniform +/- around the nominal angles
+    BALL_RESET_RANGE = 0.1  # m, uniform +/- in x and y
+    BALL_REWARD_GAIN = 200.0  # 1/m^2
+    PLATE_PENALTY = 0.1
+    CONTROL_PENALTY = 0.05
+
+    def __init__(
+        self,
+        ball_radius: float = BallParameters.radius,
+        ball_mass: float = BallParameters.mass,
+        randomize_ball: bool = False,
+        ball_randomization: float = 0.2,
+        render_mode: str | None = None,
+        width: int = 640,
+        height: int = 480,
+    ):
+        super().__init__(render_mode=render_mode, width=width, height=height)
+        if not (0.005 <= ball_radius <= 0.06):
+            raise ValueError(f"ball_radius must be in [0.005, 0.06] m, got {ball_radius}.")
+        if not (0.0005 <= ball_mass <= 0.5):
+            raise ValueError(f"ball_mass must be in [0.0005, 0.5] kg, got {ball_mass}.")
+        if not (0 <= ball_randomization < 1):
+            raise ValueError("ball_randomization is a relative range in [0, 1).")
+        m = self.model
+        name = lambda kind, n: mujoco.mj_name2id(m, kind, n)  # noqa: E731
+        self._plate = name(mujoco.mjtObj.mjOBJ_BODY, PLATE_BODY)
+        self._site = name(mujoco.mjtObj.mjOBJ_SITE, PLATE_SITE)
+        self._ball = name(mujoco.mjtObj.mjOBJ_BODY, BALL_BODY)
+        self._ball_geom = name(mujoco.mjtObj.mjOBJ_GEOM, BALL_GEOM)
+        if self._ball_geom < 0:
+            self._ball_geom = int(np.nonzero(m.geom_bodyid == self._ball)[0][0])
+        ball_joint = name(mujoco.mjtObj.mjOBJ_JOINT, BALL_JOINT)
+        self._ball_qpos = m.jnt_qposadr[ball_joint]
+        self._ball_qvel = m.jnt_dofadr[ball_joint]
+        joints = [name(mujoco.mjtObj.mjOBJ_JOINT, j) for j in (WRIST_JOINT, HAND_JOINT)]
+        self._arm_qpos = np.array([m.jnt_qposadr[j] for j in joints])
+        self._arm_qvel = np.array([m.jnt_dofadr[j] for j in joints])
+        self._actuators = np.array([name(mujoco.mjtObj.mjOBJ_ACTUATOR, a) for a in (WRIST_ACTUATOR, HAND_ACTUATOR)])
+        if min(self._plate, self._site, self._ball, *joints, *self._actuators) < 0:
+            raise ValueError(f"{self.MODEL_FILE} lacks a named element the env needs (plate, ball, joints 6/7, actuators).")
+        # gravity compensation of everything except the ball
+        m.body_gravcomp[:] = 1.0
+        m.body_gravcomp[self._ball] = 0.0
+        self.plate_half_size = float(m.geom_size[np.nonzero(m.geom_bodyid == self._plate)[0][0]][0])
+        self.nominal_radius, self.nominal_mass = float(ball_radius), float(ball_mass)
+        self.randomize_ball, self.ball_randomization = bool(randomize_ball), float(ball_randomization)
+        self._set_ball(self.nominal_radius, self.nominal_mass)
+        self._key = name(mujoco.mjtObj.mjOBJ_KEY, NOMINAL_KEY)
+        self._nominal_plate_rot = self._plate_rotation_at(self.Q6_NOMINAL, self.Q7_NOMINAL)
+        self.action_space = spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
+        self.observation_space = spaces.Box(-np.inf, np.inf, shape=(22,), dtype=np.float32)
+        self._last_torque = np.zeros(2)
+        self._steps = 0
+
+    # ------------------------------------------------------------------ model accessors
+    def _set_ball(self, radius: float, mass: float) -> None:
+        m = self.model
+        m.geom_size[self._ball_geom][0] = radius
+        m.geom_rbound[self._ball_geom] = radius
+        m.body_mass[self._ball] = mass
+        m.body_inertia[self._ball] = hollow_sphere_inertia(radius, mass)
+        self.ball_radius, self.ball_mass = radius, mass
+
+    def _reset_to_key(self):
+        if self._key >= 0:
+            mujoco.mj_resetDataKeyframe(self.model, self.data, self._key)
+        else:
+            mujoco.mj_resetData(self.model, self.data)
+
+    def _plate_rotation_at(self, q6: float, q7: float) -> np.ndarray:
+        self._reset_to_key()
+        self.data.qpos[self._arm_qpos] = (q6, q7)
+        mujoco.mj_kinematics(self.model, self.data)
+        return self.data.xmat[self._plate].reshape(3, 3).copy()
+
+    @property
+    def joint_angles(self) -> np.ndarray:
+        return self.data.qpos[self._arm_qpos].copy()
+
+    @property
+    def joint_velocities(self) -> np.ndarray:
+        return self.data.qvel[self._arm_qvel].copy()
+
+    def plate_frame(self) -> tuple[np.ndarray, np.ndarray]:
+        """Position of the plate's top-surface centre and the plate's rotation matrix."""
+        return self.data.site_xpos[self._site].copy(), self.data.xmat[self._plate].reshape(3, 3).copy()
+
+    def ball_on_plate(self) -> tuple[np.ndarray, np.ndarray]:
+        """Ball centre (x, y, z) in the plate frame, from the top-surface centre, and its rate."""
+        p_site, rot = self.plate_frame()
+        rel = rot.T @ (self.data.xpos[self._ball] - p_site)
+        vel6 = np.zeros(6)
+        mujoco.mj_objectVelocity(self.model, self.data, mujoco.mjtObj.mjOBJ_SITE, self._site, vel6, 0)
+        omega_world, v_site = vel6[:3], vel6[3:]
+        v_ball = self.data.qvel[self._ball_qvel : self._ball_qvel + 3]
+        rate = rot.T @ (v_ball - v_site) - np.cross(rot.T @ omega_world, rel)
+        return rel, rate
+
+    def plate_angles(self) -> np.ndarray:
+        """Roll, pitch, yaw (rad) of the plate relative to its level nominal orientation."""
+        r = self._nominal_plate_rot.T @ self.data.xmat[self._plate].reshape(3, 3)
+        roll = math.atan2(r[2, 1], r[2, 2])
+        pitch = math.asin(max(-1.0, min(1.0, -r[2, 0])))
+        yaw = math.atan2(r[1, 0], r[0, 0])
+        return np.array([roll, pitch, yaw])
+
+    def _plate_quaternion_and_rate(self) -> tuple[np.ndarray, np.ndarray]:
+        q = self.data.xquat[self._plate].copy()
+        vel6 = np.zeros(6)
+        mujoco.mj_objectVelocity(self.model, self.data, mujoco.mjtObj.mjOBJ_BODY, self._plate, vel6, 1)
+        omega_local = vel6[:3]
+        qdot = np.zeros(4)
+        mujoco.mju_mulQuat(qdot, q, np.r_[0.0, omega_local])
+        return q, 0.5 * qdot
+
+    # ------------------------------------------------------------------ gym API pieces
+    def _observation(self) -> np.ndarray:
+        q6, q7 = self.joint_angles
+        rel, rate = self.ball_on_plate()
+        quat, quat_rate = self._plate_quaternion_and_rate()
+        obs = np.concatenate(
+            [
+                [math.sin(q6), math.cos(q6), math.sin(q7), math.cos(q7)],
+                self.joint_velocities,
+                rel[:2],
+                rate[:2],
+                quat,
+                quat_rate,
+                self._last_torque,
+                [self.ball_radius, self.ball_mass],
+            ]
+        )
+        return obs.astype(np.float32)
+
+    def _reward_terms(self, torque: np.ndarray) -> dict[str, float]:
+        rel, _ = self.ball_on_plate()
+        d2 = float(rel[0] ** 2 + rel[1] ** 2)
+        angles = self.plate_angles()
+        return {
+            "R_ball": math.exp(-self.BALL_REWARD_GAIN * d2),
+            "R_plate": self.PLATE_PENALTY * float(np.sum(angles**2)),
+            "R_control": self.CONTROL_PENALTY * float(np.sum(torque**2)),
+        }
+
+    def ball_off_plate(self) -> bool:
+        rel, _ = self.ball_on_plate()
+        h = self.plate_half_size
+        return bool(abs(rel[0]) > h or abs(rel[1]) > h or rel[2] < 0.0)
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        rng = self.np_random
+        options = options or {}
+        if self.randomize_ball:
+            s = self.ball_randomization
+            self._set_ball(self.nominal_radius * rng.uniform(1 - s, 1 + s), self.nominal_mass * rng.uniform(1 - s, 1 + s))
+        self._reset_to_key()
+        q = np.array([self.Q6_NOMINAL, self.Q7_NOMINAL]) + rng.uniform(-self.JOINT_RESET_RANGE, self.JOINT_RESET_RANGE, 2)
+        if "joint_angles" in options:
+            q = np.asarray(options["joint_angles"], dtype=float).reshape(2)
+        self.data.qpos[self._arm_qpos] = q
+        self.data.qvel[:] = 0.0
+        if "ball_position" in options:
+            xy = np.asarray(options["ball_position"], dtype=float).reshape(-1)
+            if xy.shape != (2,) or not np.all(np.isfinite(xy)) or np.any(np.abs(xy) >= self.plate_half_size):
+                raise ValueError(
+                    f"ball_position must be (x, y) on the plate, |x|, |y| < {self.plate_half_size} m; "
+                    f"got {options['ball_position']!r}."
+                )
+        else:
+            xy = rng.uniform(-self.BALL_RESET_RANGE, self.BALL_RESET_RANGE, 2)
+        mujoco.mj_kinematics(self.model, self.data)
+        p_site, rot = self.plate_frame()
+        ball_pos = p_site + rot @ np.array([xy[0], xy[1], self.ball_radius])
+        self.data.qpos[self._ball_qpos : self._ball_qpos + 3] = ball_pos
+        self.data.qpos[self._ball_qpos + 3 : self._ball_qpos + 7] = (1.0, 0.0, 0.0, 0.0)
+        self.data.ctrl[:] = 0.0
+        mujoco.mj_forward(self.model, self.data)
+        self._last_torque = np.zeros(2)
+        self._steps = 0
+        return self._observation(), self._info(None)
+
+    def _info(self, terms: dict | None) -> dict:
+        rel, _ = self.ball_on_plate()
+        info = {"ball_position": rel[:2].copy(), "plate_angles": self.plate_angles(), "time": self.time}
+        if terms:
+            info.update(terms)
+        return info
+
+    def step(self, action):
+        a = self._checked(action)
+        torque = self.TORQUE_LIMIT * a
+        self.data.ctrl[self._actuators] = torque
+        self._simulate()
+        self._steps += 1
+        self._last_torque = torque
+        terms = self._reward_terms(torque)
+        reward = terms["R_ball"] - terms["R_plate"] - terms["R_control"]
+        terminated = self.ball_off_plate()
+        truncated = self._steps >= self.MAX_STEPS and not terminated
+        return self._observation(), reward, terminated, truncated, self._info(terms)
