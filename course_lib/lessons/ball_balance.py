@@ -1,0 +1,67 @@
+"""Lesson 1 helpers: greedy rollouts of the ball-balancing arm and its success bar."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+
+__all__ = ["ENV_ID", "BAR_RETURN", "make_env", "simulate", "evaluate"]
+
+ENV_ID = "course_lib/KinovaBallBalance-v0"
+BAR_RETURN = 700.0  # mean greedy return over the bar's episodes
+BAR_START = (0.1, -0.1)  # the original's user-specified start of the ball (m)
+BAR_FINAL_DISTANCE = 0.01  # m: where the ball must end up from BAR_START
+
+
+def make_env(**kwargs) -> gym.Env:
+    return gym.make(ENV_ID, **kwargs)
+
+
+def simulate(agent, env: gym.Env | None = None, seed: int | None = 0, ball_position=None, record_qpos: bool = False) -> dict:
+    """One greedy episode. Returns arrays over steps: ``t``, ``obs``, ``action``, ``reward``,
+    the reward terms, ``ball_xy`` (ball position on the plate, m), ``plate_angles``; plus
+    ``return``, ``steps``, ``fell`` (the ball left the plate) and, if asked, ``qpos``."""
+    env = env or make_env()
+    options = {"ball_position": ball_position} if ball_position is not None else None
+    obs, info = env.reset(seed=seed, options=options)
+    u = env.unwrapped
+    rec = {k: [] for k in ("t", "obs", "action", "reward", "R_ball", "R_plate", "R_control", "ball_xy", "plate_angles", "qpos")}
+    rec["t"].append(info["time"]), rec["obs"].append(obs), rec["ball_xy"].append(info["ball_position"])
+    rec["plate_angles"].append(info["plate_angles"])
+    if record_qpos:
+        rec["qpos"].append(u.data.qpos.copy())
+    terminated = truncated = False
+    while not (terminated or truncated):
+        action, _ = agent.predict(obs, deterministic=True)
+        obs, reward, terminated, truncated, info = env.step(action)
+        for key, value in (("t", info["time"]), ("obs", obs), ("action", action), ("reward", reward), ("ball_xy", info["ball_position"])):
+            rec[key].append(value)
+        rec["plate_angles"].append(info["plate_angles"])
+        for term in ("R_ball", "R_plate", "R_control"):
+            rec[term].append(info[term])
+        if record_qpos:
+            rec["qpos"].append(u.data.qpos.copy())
+    out = {k: np.asarray(v) for k, v in rec.items() if v or k != "qpos"}
+    out.update({"return": float(np.sum(rec["reward"])), "steps": len(rec["reward"]), "fell": bool(terminated)})
+    return out
+
+
+def evaluate(agent, episodes: int = 20, seed: int = 0) -> dict:
+    """The lesson's bar: mean greedy return >= 700 over ``episodes`` random resets, the ball on
+    the plate in every one, and from (0.1, -0.1) the ball within 1 cm of the centre at the end."""
+    env = make_env()
+    runs = [simulate(agent, env=env, seed=seed + i) for i in range(episodes)]
+    returns = [r["return"] for r in runs]
+    start = simulate(agent, env=env, seed=seed, ball_position=BAR_START)
+    final_distance = float(np.linalg.norm(start["ball_xy"][-1]))
+    passed = float(np.mean(returns)) >= BAR_RETURN and not any(r["fell"] for r in runs) and not start["fell"]
+    passed = passed and final_distance <= BAR_FINAL_DISTANCE
+    return {
+        "passed": bool(passed),
+        "episodes": episodes,
+        "mean_return": float(np.mean(returns)),
+        "min_return": float(np.min(returns)),
+        "falls": int(sum(r["fell"] for r in runs)),
+        "returns": returns,
+        "final_distance_from_0.1_-0.1": final_distance,
+    }
