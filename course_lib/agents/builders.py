@@ -113,6 +113,8 @@ def build_agent(
             policy_kwargs["mean_head"] = list(nets["actor_mean_head"])
         if nets.get("actor_std") == "softplus":
             policy_kwargs["softplus_std"] = True
+        elif nets.get("actor_std") == "softplus_no_relu":
+            policy_kwargs["softplus_std"] = "no_relu"
     if "exploration" in config and algorithm in ("td3", "ddpg"):
         dt = getattr(env.unwrapped, "Ts", None)
         agent_kwargs["action_noise"] = _exploration_noise(config["exploration"], env.action_space, dt)

@@ -113,13 +113,15 @@ class SoftplusLogStd(nn.Module):
     its logarithm (SB3 then clamps it to [-20, 2] and exponentiates it back).
     """
 
-    def __init__(self, in_features: int, action_dim: int, eps: float = 1e-6):
+    def __init__(self, in_features: int, action_dim: int, eps: float = 1e-6, relu: bool = True):
         super().__init__()
         self.linear = nn.Linear(in_features, action_dim)
         self.eps = eps
+        self.relu = relu  # the original's ReLU before the softplus keeps the std >= ln 2
 
     def forward(self, latent: th.Tensor) -> th.Tensor:
-        std = nn.functional.softplus(th.relu(self.linear(latent))) + self.eps
+        z = self.linear(latent)
+        std = nn.functional.softplus(th.relu(z) if self.relu else z) + self.eps
         return th.log(std)
 
 
@@ -133,7 +135,7 @@ class SACPathPolicy(_PathPolicyMixin, SACPolicy):
     ):
         self._init_paths(critic_paths)
         self.mean_head = list(mean_head or [])
-        self.softplus_std = bool(softplus_std)
+        self.softplus_std = softplus_std  # False, True (Linear-ReLU-softplus) or "no_relu"
         super().__init__(*args, **kwargs)
 
     def make_actor(self, features_extractor=None):
@@ -145,7 +147,8 @@ class SACPathPolicy(_PathPolicyMixin, SACPolicy):
                 *_mlp([latent, *self.mean_head], activate_last=True), nn.Linear(self.mean_head[-1], action_dim)
             ).to(self.device)
         if self.softplus_std:
-            actor.log_std = SoftplusLogStd(latent, action_dim).to(self.device)
+            relu = self.softplus_std != "no_relu"
+            actor.log_std = SoftplusLogStd(latent, action_dim, relu=relu).to(self.device)
         return actor
 
     def _get_constructor_parameters(self) -> dict[str, Any]:

@@ -6,11 +6,12 @@ import gymnasium as gym
 
 from .water_tank import WaterTankEnv
 
-__all__ = ["ENV_SPECS", "WaterTankEnv", "register_envs"]
+__all__ = ["ENV_SPECS", "WaterTankEnv", "register_envs"]  # MuJoCo envs load lazily, by entry point
 
 #: env id -> (entry point, max_episode_steps). Registration lives in this one place.
 ENV_SPECS: dict[str, tuple[str, int]] = {
     "course_lib/WaterTank-v0": ("course_lib.envs.water_tank:WaterTankEnv", 100),
+    "course_lib/KinovaBallBalance-v0": ("course_lib.envs.kinova_ball_balance:KinovaBallBalanceEnv", 1000),
 }
 
 

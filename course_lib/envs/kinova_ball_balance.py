@@ -135,9 +135,6 @@ class KinovaBallBalanceEnv(MujocoLessonEnv):
         self._actuators = np.array([name(mujoco.mjtObj.mjOBJ_ACTUATOR, a) for a in (WRIST_ACTUATOR, HAND_ACTUATOR)])
         if min(self._plate, self._site, self._ball, *joints, *self._actuators) < 0:
             raise ValueError(f"{self.MODEL_FILE} lacks a named element the env needs (plate, ball, joints 6/7, actuators).")
-        # gravity compensation of everything except the ball
-        m.body_gravcomp[:] = 1.0
-        m.body_gravcomp[self._ball] = 0.0
         self.plate_half_size = float(m.geom_size[np.nonzero(m.geom_bodyid == self._plate)[0][0]][0])
         self.nominal_radius, self.nominal_mass = float(ball_radius), float(ball_mass)
         self.randomize_ball, self.ball_randomization = bool(randomize_ball), float(ball_randomization)
@@ -145,9 +142,25 @@ class KinovaBallBalanceEnv(MujocoLessonEnv):
         self._key = name(mujoco.mjtObj.mjOBJ_KEY, NOMINAL_KEY)
         self._nominal_plate_rot = self._plate_rotation_at(self.Q6_NOMINAL, self.Q7_NOMINAL)
         self.action_space = spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
-        self.observation_space = spaces.Box(-np.inf, np.inf, shape=(22,), dtype=np.float32)
+        self.observation_space = spaces.Box(*self._observation_bounds(), dtype=np.float32)
         self._last_torque = np.zeros(2)
         self._steps = 0
+
+    def _edit_spec(self, spec: mujoco.MjSpec) -> None:
+        # Gravity compensation of the arm and plate, not of the ball: MuJoCo applies it at every
+        # physics step (it must be set before compiling, which is why it is done here).
+        for body in spec.bodies:
+            if body.name not in ("world", BALL_BODY):
+                body.gravcomp = 1.0
+
+    def _observation_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """Bounds that hold by construction; rates and ball offsets are unbounded."""
+        inf = np.inf
+        tau = self.TORQUE_LIMIT
+        s = 1 + self.ball_randomization if self.randomize_ball else 1.0
+        low = [-1] * 4 + [-inf] * 2 + [-inf] * 4 + [-1] * 4 + [-inf] * 4 + [-tau] * 2 + [0, 0]
+        high = [1] * 4 + [inf] * 2 + [inf] * 4 + [1] * 4 + [inf] * 4 + [tau] * 2 + [self.nominal_radius * s, self.nominal_mass * s]
+        return np.array(low, dtype=np.float32), np.array(high, dtype=np.float32)
 
     # ------------------------------------------------------------------ model accessors
     def _set_ball(self, radius: float, mass: float) -> None:

@@ -41,7 +41,9 @@ class MujocoLessonEnv(gym.Env):
     def __init__(self, render_mode: str | None = None, width: int = 640, height: int = 480, camera: str | int | None = None):
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}.")
-        self.model = mujoco.MjModel.from_xml_path(str(model_path(self.MODEL_FILE)))
+        spec = mujoco.MjSpec.from_file(str(model_path(self.MODEL_FILE)))
+        self._edit_spec(spec)
+        self.model = spec.compile()
         self.data = mujoco.MjData(self.model)
         self.frame_skip = round(self.SAMPLE_TIME / self.model.opt.timestep)
         if abs(self.frame_skip * self.model.opt.timestep - self.SAMPLE_TIME) > 1e-9:
@@ -53,6 +55,9 @@ class MujocoLessonEnv(gym.Env):
         self._camera = camera
         self._renderer = None
         self.metadata = {**self.metadata, "render_fps": round(1.0 / self.SAMPLE_TIME)}
+
+    def _edit_spec(self, spec: mujoco.MjSpec) -> None:
+        """Change the model before it is compiled (e.g. gravity compensation); default: none."""
 
     # ------------------------------------------------------------------ shared mechanics
     def _checked(self, action) -> np.ndarray:

@@ -40,6 +40,20 @@ class Lesson:
 
 
 LESSONS: dict[str, Lesson] = {
+    "ball_balance": Lesson(
+        name="ball_balance",
+        title="Kinova Gen3 ball balance",
+        env_id="course_lib/KinovaBallBalance-v0",
+        algorithm="sac",
+        pretrained="ball_balance_sac",
+        notebook="01_ball_balance_sac.ipynb",
+        bar=Bar(
+            "mean greedy return >= 700 over 20 random resets, the ball on the plate in every one, "
+            "and from (0.1, -0.1) m the ball ends within 1 cm of the centre",
+            episodes=20,
+        ),
+        module="ball_balance",
+    ),
     "watertank": Lesson(
         name="watertank",
         title="Reward generation for a water tank",

@@ -65,3 +65,34 @@ def evaluate(agent, episodes: int = 20, seed: int = 0) -> dict:
         "returns": returns,
         "final_distance_from_0.1_-0.1": final_distance,
     }
+
+
+def drop_test(height: float = 0.1, duration: float = 1.0) -> dict:
+    """Drop the ball from ``height`` (m, gap above the level plate) and measure the rebound.
+
+    The arm is held at the nominal pose (gravity compensation plus a stiff PD on joints 6 and
+    7). Returns ``t`` and ``gap`` (ball bottom above the plate, m) sampled at the physics
+    step, and ``ratio``: the first rebound's apex over the drop height. A coefficient of
+    restitution ``e`` predicts ``e**2`` (0.89**2 = 0.79 for the original's ball).
+    """
+    import mujoco
+
+    from ..envs.kinova_ball_balance import KinovaBallBalanceEnv
+
+    env = KinovaBallBalanceEnv()
+    m, d = env.model, env.data
+    env.reset(seed=0, options={"joint_angles": (env.Q6_NOMINAL, env.Q7_NOMINAL), "ball_position": (0.0, 0.0)})
+    q0 = env.joint_angles
+    top, _ = env.plate_frame()
+    d.qpos[env._ball_qpos : env._ball_qpos + 3] = top + [0.0, 0.0, env.ball_radius + height]
+    mujoco.mj_forward(m, d)
+    t, gap, ratio, touched = [], [], None, False
+    for _ in range(round(duration / m.opt.timestep)):
+        d.qfrc_applied[env._arm_qvel] = 200.0 * (q0 - env.joint_angles) - 5.0 * env.joint_velocities
+        mujoco.mj_step(m, d)
+        g = d.xpos[env._ball][2] - env.ball_radius - env.plate_frame()[0][2]
+        t.append(d.time), gap.append(g)
+        touched |= d.ncon > 0
+        if ratio is None and touched and d.ncon == 0 and d.qvel[env._ball_qvel + 2] <= 0:
+            ratio = g / height  # first apex after the bounce
+    return {"t": np.array(t), "gap": np.array(gap), "ratio": ratio, "height": height, "expected": 0.89**2}

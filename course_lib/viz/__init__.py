@@ -1,1 +1,9 @@
-"""Visualisation: plots (matplotlib); 3-D viewers arrive with the MuJoCo lessons."""
+"""Visualisation: plots (matplotlib), 3-D scenes (meshcat) and recordings (rerun).
+
+meshcat and rerun are imported only when used, and a missing viewer gives a clear message.
+"""
+
+from .plots import plot_lesson_run, plot_step_response, plot_training
+from .recording import Trajectory, TrajectoryRecorder, body_poses, rollout
+
+__all__ = ["Trajectory", "TrajectoryRecorder", "body_poses", "plot_lesson_run", "plot_step_response", "plot_training", "rollout"]
