@@ -163,11 +163,16 @@ class GeneratedReward:
 
     def save(self, path) -> pathlib.Path:
         """Write :attr:`source` to ``path`` (a ``.py`` file) and return the path."""
-        path = pathlib.Path(path)
-        if path.suffix != ".py":
-            raise ValueError(f"Save the reward as a .py file, got {path.name!r}.")
-        path.write_text(self.source)
-        return path
+        return save_source(self.source, path)
+
+
+def save_source(source: str, path) -> pathlib.Path:
+    """Write generated reward source to a ``.py`` file (so it can be imported) and return its path."""
+    path = pathlib.Path(path)
+    if path.suffix != ".py":
+        raise ValueError(f"Save the reward as a .py file, got {path.name!r}.")
+    path.write_text(source)
+    return path
 
 
 def generate_reward_function(

@@ -46,7 +46,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .generate import load_reward_function
+from .generate import load_reward_function, save_source
 from .penalties import EXTERIOR_METHODS, exterior_penalty
 
 __all__ = ["TERM_NAMES", "GeneratedMPCReward", "MPCSpec", "generate_mpc_reward_function", "load_reward_function"]
@@ -391,11 +391,7 @@ class GeneratedMPCReward:
 
     def save(self, path) -> pathlib.Path:
         """Write :attr:`source` to ``path`` (a ``.py`` file) and return the path."""
-        path = pathlib.Path(path)
-        if path.suffix != ".py":
-            raise ValueError(f"Save the reward as a .py file, got {path.name!r}.")
-        path.write_text(self.source)
-        return path
+        return save_source(self.source, path)
 
 
 def generate_mpc_reward_function(spec: MPCSpec) -> GeneratedMPCReward:
