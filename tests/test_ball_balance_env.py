@@ -27,7 +27,8 @@ def test_registration_and_spaces(env):
     assert env.action_space.shape == (2,)
     np.testing.assert_array_equal(env.action_space.low, [-1, -1])
     np.testing.assert_array_equal(env.action_space.high, [1, 1])
-    assert env.unwrapped.SAMPLE_TIME == 0.01 and env.unwrapped.frame_skip * env.unwrapped.model.opt.timestep == pytest.approx(0.01)
+    u = env.unwrapped
+    assert u.SAMPLE_TIME == 0.01 and u.frame_skip * u.model.opt.timestep == pytest.approx(0.01)
 
 
 def test_env_checkers():
@@ -111,7 +112,7 @@ def test_termination_when_the_ball_leaves_the_plate(env):
     u = env.unwrapped
     env.reset(seed=0, options={"ball_position": (0.11, 0.0), "joint_angles": (u.Q6_NOMINAL, u.Q7_NOMINAL)})
     terminated = False
-    for k in range(300):
+    for _ in range(300):
         _, _, terminated, truncated, info = env.step([0.0, -0.3])  # roll the plate: the ball runs off
         if terminated:
             break

@@ -127,11 +127,17 @@ class SoftplusLogStd(nn.Module):
 
 class SACPathPolicy(_PathPolicyMixin, SACPolicy):
     """SAC policy whose critic has observation and action paths (``critic_paths``), and whose
-    actor optionally has a hidden mean head (``mean_head``) and a softplus std head
-    (``softplus_std=True``), as in the originals."""
+    actor optionally has a hidden mean head (``mean_head``) and a softplus std head:
+    ``softplus_std=True`` is the original's ``Linear -> ReLU -> softplus`` (std >= ln 2),
+    ``"no_relu"`` is ``Linear -> softplus``, which lets the policy become precise."""
 
     def __init__(
-        self, *args, critic_paths: dict | None = None, mean_head: list[int] | None = None, softplus_std: bool = False, **kwargs
+        self,
+        *args,
+        critic_paths: dict | None = None,
+        mean_head: list[int] | None = None,
+        softplus_std: bool | str = False,
+        **kwargs,
     ):
         self._init_paths(critic_paths)
         self.mean_head = list(mean_head or [])

@@ -159,7 +159,8 @@ class KinovaBallBalanceEnv(MujocoLessonEnv):
         tau = self.TORQUE_LIMIT
         s = 1 + self.ball_randomization if self.randomize_ball else 1.0
         low = [-1] * 4 + [-inf] * 2 + [-inf] * 4 + [-1] * 4 + [-inf] * 4 + [-tau] * 2 + [0, 0]
-        high = [1] * 4 + [inf] * 2 + [inf] * 4 + [1] * 4 + [inf] * 4 + [tau] * 2 + [self.nominal_radius * s, self.nominal_mass * s]
+        ball = [self.nominal_radius * s, self.nominal_mass * s]
+        high = [1] * 4 + [inf] * 2 + [inf] * 4 + [1] * 4 + [inf] * 4 + [tau] * 2 + ball
         return np.array(low, dtype=np.float32), np.array(high, dtype=np.float32)
 
     # ------------------------------------------------------------------ model accessors

@@ -5,12 +5,42 @@ from __future__ import annotations
 import gymnasium as gym
 import numpy as np
 
-__all__ = ["ENV_ID", "BAR_RETURN", "make_env", "simulate", "evaluate"]
+__all__ = [
+    "ENV_ID",
+    "BAR_RETURN",
+    "BAR_START",
+    "OBSERVATION_NAMES",
+    "ACTION_NAMES",
+    "REWARD_TERMS",
+    "make_env",
+    "simulate",
+    "evaluate",
+    "drop_test",
+    "trajectory_of",
+    "record_episode",
+    "show_3d",
+    "plate_closeup",
+    "fix_random_streams",
+    "restore_random_streams",
+]
 
 ENV_ID = "course_lib/KinovaBallBalance-v0"
 BAR_RETURN = 700.0  # mean greedy return over the bar's episodes
 BAR_START = (0.1, -0.1)  # the original's user-specified start of the ball (m)
 BAR_FINAL_DISTANCE = 0.01  # m: where the ball must end up from BAR_START
+
+#: One name per entry of the 22-element observation (the table of ``KinovaBallBalanceEnv``).
+OBSERVATION_NAMES = (
+    "sin_q6", "cos_q6", "sin_q7", "cos_q7",
+    "dq6", "dq7",
+    "ball_x", "ball_y", "ball_dx", "ball_dy",
+    "plate_qw", "plate_qx", "plate_qy", "plate_qz",
+    "plate_dqw", "plate_dqx", "plate_dqy", "plate_dqz",
+    "tau6_prev", "tau7_prev",
+    "ball_radius", "ball_mass",
+)  # fmt: skip
+ACTION_NAMES = ("tau6", "tau7")  # normalised torques of joints 6 (wrist) and 7 (hand)
+REWARD_TERMS = ("R_ball", "R_plate", "R_control")
 
 
 def make_env(**kwargs) -> gym.Env:
@@ -34,7 +64,13 @@ def simulate(agent, env: gym.Env | None = None, seed: int | None = 0, ball_posit
     while not (terminated or truncated):
         action, _ = agent.predict(obs, deterministic=True)
         obs, reward, terminated, truncated, info = env.step(action)
-        for key, value in (("t", info["time"]), ("obs", obs), ("action", action), ("reward", reward), ("ball_xy", info["ball_position"])):
+        for key, value in (
+            ("t", info["time"]),
+            ("obs", obs),
+            ("action", action),
+            ("reward", reward),
+            ("ball_xy", info["ball_position"]),
+        ):
             rec[key].append(value)
         rec["plate_angles"].append(info["plate_angles"])
         for term in ("R_ball", "R_plate", "R_control"):
@@ -96,3 +132,134 @@ def drop_test(height: float = 0.1, duration: float = 1.0) -> dict:
         if ratio is None and touched and d.ncon == 0 and d.qvel[env._ball_qvel + 2] <= 0:
             ratio = g / height  # first apex after the bounce
     return {"t": np.array(t), "gap": np.array(gap), "ratio": ratio, "height": height, "expected": 0.89**2}
+
+
+# ----------------------------------------------------------------------------------------------
+# Recordings for the 3-D viewers
+# ----------------------------------------------------------------------------------------------
+
+
+def trajectory_of(run: dict, model):
+    """A :class:`~course_lib.viz.recording.Trajectory` of a :func:`simulate` run (with ``record_qpos=True``).
+
+    Row 0 is the state after the reset, row ``k + 1`` the state after step ``k``. Series:
+    ``obs/<name>`` for each of the 22 observations (:data:`OBSERVATION_NAMES`),
+    ``action/tau6``, ``action/tau7`` (normalised), ``reward/R_ball``, ``reward/R_plate``,
+    ``reward/R_control``, ``reward/total``, ``plate/roll``, ``plate/pitch``, ``plate/yaw``
+    (rad), ``ball/x``, ``ball/y`` (m, on the plate). What step ``k`` did (its action, its reward)
+    is stored on row ``k + 1``, with the state it led to; row 0 holds NaN there. Path ``ball``:
+    the ball's centre in the world frame, one point per row.
+    """
+    from ..viz.recording import Trajectory
+
+    if "qpos" not in run:
+        raise ValueError("the run has no qpos: record it with simulate(..., record_qpos=True) or use record_episode().")
+    obs = np.asarray(run["obs"], dtype=float)
+    if obs.shape[1] != len(OBSERVATION_NAMES):
+        raise ValueError(f"expected {len(OBSERVATION_NAMES)} observations per step, got {obs.shape[1]}.")
+
+    def after_step(values) -> np.ndarray:  # one row per step -> one row per state, NaN first
+        values = np.asarray(values, dtype=float)
+        return np.concatenate([np.full((1, *values.shape[1:]), np.nan), values])
+
+    series = {f"obs/{name}": obs[:, i] for i, name in enumerate(OBSERVATION_NAMES)}
+    actions = after_step(np.asarray(run["action"], dtype=float).reshape(-1, len(ACTION_NAMES)))
+    series.update({f"action/{name}": actions[:, i] for i, name in enumerate(ACTION_NAMES)})
+    series.update({f"reward/{term}": after_step(run[term]) for term in REWARD_TERMS})
+    series["reward/total"] = after_step(run["reward"])
+    angles = np.asarray(run["plate_angles"], dtype=float)
+    series.update({f"plate/{name}": angles[:, i] for i, name in enumerate(("roll", "pitch", "yaw"))})
+    xy = np.asarray(run["ball_xy"], dtype=float)
+    series.update({"ball/x": xy[:, 0], "ball/y": xy[:, 1]})
+    trajectory = Trajectory(times=run["t"], qpos=run["qpos"], series=series)
+    trajectory.add_body_path(model, "ball")
+    return trajectory
+
+
+def record_episode(agent, env: gym.Env | None = None, seed: int | None = 0, ball_position=None):
+    """One greedy episode, as :func:`simulate` records it and as a Trajectory for the viewers.
+
+    Returns ``(run, trajectory)``: the :func:`simulate` dict (with ``qpos``) and
+    :func:`trajectory_of` it, ready for ``MeshcatScene(env.unwrapped.model).replay(trajectory)``
+    and ``log_episode(env.unwrapped.model, trajectory, path)``.
+    """
+    env = env or make_env()
+    run = simulate(agent, env=env, seed=seed, ball_position=ball_position, record_qpos=True)
+    return run, trajectory_of(run, env.unwrapped.model)
+
+
+def show_3d(model, trajectory, html_path=None, live: bool = False, height: int = 420):
+    """Replay ``trajectory`` in a meshcat scene; optionally write it as a self-contained HTML file.
+
+    Returns a display object for a notebook cell: the scene embedded as static HTML (no server, no
+    internet), or with ``live=True`` the live viewer (an iframe onto a local meshcat server). Never
+    waits for a browser. When meshcat is missing or its server cannot start, prints why and
+    returns ``None`` (the HTML file is still written when it can be).
+    """
+    from ..viz.meshcat_viz import MeshcatScene, ViewerUnavailable, try_show
+
+    try:
+        scene = MeshcatScene(model)
+        scene.replay(trajectory)
+        if html_path is not None:
+            print(f"3-D replay written to {scene.to_html(html_path)} (opens offline in any browser)")
+    except ViewerUnavailable as exc:
+        print(f"3-D view not shown: {exc}")
+        return None
+    return try_show(scene, height=height, static=not live)
+
+
+def plate_closeup(
+    env: gym.Env, width: int = 640, height: int = 480, distance: float = 0.55, azimuth: float = 135.0, elevation: float = -35.0
+):
+    """An RGB image (``height x width x 3``) of the plate and ball seen from close by, in the env's current state.
+
+    Renders offscreen (set ``MUJOCO_GL=egl`` on machines without a display before importing mujoco).
+    """
+    import mujoco
+
+    u = env.unwrapped
+    camera = mujoco.MjvCamera()
+    camera.lookat[:], _ = u.plate_frame()
+    camera.distance, camera.azimuth, camera.elevation = distance, azimuth, elevation
+    with mujoco.Renderer(u.model, height=height, width=width) as renderer:
+        renderer.update_scene(u.data, camera=camera)
+        return renderer.render()
+
+
+# ----------------------------------------------------------------------------------------------
+# Random streams
+# ----------------------------------------------------------------------------------------------
+
+
+def fix_random_streams(seed: int = 0) -> dict:
+    """Seed Python's ``random``, NumPy's global generator and PyTorch; return their previous states.
+
+    Pass the returned dict to :func:`restore_random_streams` to continue as if the streams had
+    never been fixed (the notebook does this at its end). Environments and SB3 agents keep their
+    own generators: they are seeded by ``env.reset(seed=...)`` and ``build_agent(..., seed=...)``.
+    """
+    import random
+
+    import torch
+
+    state = {"python": random.getstate(), "numpy": np.random.get_state(), "torch": torch.get_rng_state()}
+    if torch.cuda.is_available():
+        state["cuda"] = torch.cuda.get_rng_state_all()
+    random.seed(seed)
+    np.random.seed(seed)
+    torch.manual_seed(seed)  # also seeds every CUDA device
+    return state
+
+
+def restore_random_streams(state: dict) -> None:
+    """Put the streams back where :func:`fix_random_streams` found them."""
+    import random
+
+    import torch
+
+    random.setstate(state["python"])
+    np.random.set_state(state["numpy"])
+    torch.set_rng_state(state["torch"])
+    if "cuda" in state and torch.cuda.is_available():
+        torch.cuda.set_rng_state_all(state["cuda"])

@@ -4,7 +4,15 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["plot_training", "plot_step_response", "plot_lesson_run"]
+__all__ = [
+    "plot_training",
+    "plot_step_response",
+    "plot_lesson_run",
+    "plot_ball_path",
+    "plot_reward_terms",
+    "plot_joint_signals",
+    "plot_drop_test",
+]
 
 
 def _axes(ax, **subplot_kw):
@@ -85,3 +93,148 @@ def plot_lesson_run(lesson: str, run: dict):
 
         return plot_step_response(run, watertank_requirement())
     raise ValueError(f"No standard figure for lesson {lesson!r}.")
+
+
+# ----------------------------------------------------------------------------------------------
+# Lesson 1: the ball-balancing arm
+# ----------------------------------------------------------------------------------------------
+
+
+def plot_ball_path(runs, plate_half_size: float, ax=None, title: str | None = None, target_radius: float = 0.01):
+    """The ball's path on the plate, seen from above (the original's ball-position scope).
+
+    ``runs`` is one recorded episode (a dict with ``ball_xy``, as the lesson's ``simulate``
+    returns) or a mapping ``{label: run}`` to compare several. Draws the plate's square
+    (half-size ``plate_half_size``, m), a circle of ``target_radius`` (1 cm) around the centre, and
+    each path with a circle at its start and a cross at its end (a filled cross: the ball fell off).
+    Axes in centimetres.
+    """
+    from matplotlib.patches import Circle, Rectangle
+
+    if ax is None:
+        import matplotlib.pyplot as plt
+
+        fig, ax = plt.subplots(figsize=(7.5, 5.2), constrained_layout=True)
+    fig = ax.figure
+    runs = {None: runs} if "ball_xy" in runs else dict(runs)
+    h = 100.0 * plate_half_size
+    ax.add_patch(Rectangle((-h, -h), 2 * h, 2 * h, facecolor="0.93", edgecolor="0.3", lw=1.5, gid="plate", label="plate"))
+    ax.add_patch(
+        Circle(
+            (0, 0), 100 * target_radius, facecolor="none", edgecolor="tab:green", lw=1.5, gid="target", label="1 cm of the centre"
+        )
+    )
+    for i, (label, run) in enumerate(runs.items()):
+        xy = 100.0 * np.asarray(run["ball_xy"], dtype=float)
+        colour = f"C{i}"
+        ax.plot(xy[:, 0], xy[:, 1], color=colour, lw=1.8, gid="path", label=label or "ball path")
+        ax.plot(*xy[0], "o", color=colour, ms=8, mfc="white", mew=2, gid="start", label="start" if i == 0 else None)
+        fell = bool(run.get("fell", False))
+        ax.plot(*xy[-1], "X" if fell else "x", color=colour, ms=10, mew=2.5, gid="end", label=("end" if i == 0 else None))
+    margin = 0.08 * h
+    ax.set(
+        xlim=(-h - margin, h + margin), ylim=(-h - margin, h + margin), xlabel="x on the plate (cm)", ylabel="y on the plate (cm)"
+    )
+    ax.set_aspect("equal")
+    ax.grid(True, alpha=0.3)
+    ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=8, borderaxespad=0.0)
+    if title is None and len(runs) == 1:
+        run = next(iter(runs.values()))
+        end = 100.0 * float(np.linalg.norm(np.asarray(run["ball_xy"])[-1]))
+        title = f"Ball on the plate: ends {end:.2f} cm from the centre" + (" (fell off)" if run.get("fell") else "")
+    ax.set_title(title or "Ball on the plate", fontsize=10)
+    return fig
+
+
+def _two_rows(sharex: bool = True):
+    import matplotlib.pyplot as plt
+
+    return plt.subplots(2, 1, figsize=(8, 5), sharex=sharex, constrained_layout=True)
+
+
+def plot_reward_terms(run: dict, title: str | None = None):
+    """The reward of each step and its terms over time: ``R = R_ball - R_plate - R_control``.
+
+    Top: the reward and ``R_ball``; bottom: the two penalties, which are much smaller. ``run`` is
+    a recorded episode with ``t``, ``reward``, ``R_ball``, ``R_plate`` and ``R_control``.
+    """
+    fig, (top, bottom) = _two_rows()
+    t = np.asarray(run["t"], dtype=float)[1:]  # the reward of step k arrives at t[k + 1]
+    top.plot(t, run["R_ball"], color="tab:green", lw=1.8, label="R_ball (ball near the centre)")
+    top.plot(t, run["reward"], color="k", lw=1.2, ls="--", label="reward R")
+    top.set(ylabel="per step", ylim=(min(-0.05, float(np.min(run["reward"], initial=0)) - 0.05), 1.05))
+    bottom.plot(t, run["R_plate"], color="tab:orange", lw=1.5, label="R_plate (plate tilt)")
+    bottom.plot(t, run["R_control"], color="tab:purple", lw=1.5, label="R_control (torques)")
+    bottom.set(xlabel="time (s)", ylabel="penalty per step")
+    for ax in (top, bottom):
+        ax.grid(True, alpha=0.3)
+        ax.legend(loc="best", fontsize=8)
+    if title is None:
+        title = f"Reward terms: return {float(np.sum(run['reward'])):.1f} over {len(t)} steps"
+    top.set_title(title, fontsize=10)
+    return fig
+
+
+def plot_joint_signals(run: dict, torque_limit: float | None = None, title: str | None = None):
+    """Joint angles of the two actuated joints (from the observation) and their torques.
+
+    ``run["obs"]`` holds ``sin q6, cos q6, sin q7, cos q7`` in its first four columns and
+    ``run["action"]`` the normalised torques, drawn as ``torque_limit * action`` (N m; by default
+    the environment's ``TORQUE_LIMIT``).
+    """
+    if torque_limit is None:
+        from ..envs.kinova_ball_balance import KinovaBallBalanceEnv
+
+        torque_limit = KinovaBallBalanceEnv.TORQUE_LIMIT
+    fig, (top, bottom) = _two_rows()
+    t = np.asarray(run["t"], dtype=float)
+    obs = np.asarray(run["obs"], dtype=float)
+    for k, (name, colour) in enumerate(
+        (("q6 (wrist, pitches the plate)", "tab:blue"), ("q7 (hand, rolls the plate)", "tab:red"))
+    ):
+        top.plot(t, np.degrees(np.arctan2(obs[:, 2 * k], obs[:, 2 * k + 1])), color=colour, lw=1.5, label=name)
+    top.set(ylabel="joint angle (deg)")
+    torque = torque_limit * np.asarray(run["action"], dtype=float).reshape(-1, 2)
+    for k, (name, colour) in enumerate((("tau6", "tab:blue"), ("tau7", "tab:red"))):
+        held = np.r_[torque[:, k], torque[-1:, k]]  # each torque is held over its step
+        bottom.step(t[: len(held)], held, where="post", color=colour, lw=1.2, label=name)
+    bottom.set(xlabel="time (s)", ylabel="torque (N m)")
+    for ax in (top, bottom):
+        ax.grid(True, alpha=0.3)
+        ax.legend(loc="best", fontsize=8)
+    top.set_title(title or "Actuated joints: angles and torques (on top of gravity compensation)", fontsize=10)
+    return fig
+
+
+def plot_drop_test(result: dict, ax=None, title: str | None = None):
+    """The ball's gap above the plate after a drop, with the apex its coefficient of restitution predicts.
+
+    ``result`` is what the lesson's ``drop_test`` returns: ``t``, ``gap`` (m), ``height`` (the drop
+    height), ``expected`` (``e**2``) and ``ratio`` (measured first-rebound apex / drop height).
+    """
+    fig, ax = _axes(ax)
+    t, gap = np.asarray(result["t"], dtype=float), 100.0 * np.asarray(result["gap"], dtype=float)
+    height, expected = 100.0 * float(result["height"]), float(result["expected"])
+    ax.plot(t, gap, color="tab:blue", lw=1.8, label="gap between ball and plate", gid="gap")
+    ax.axhline(height, color="0.4", ls=":", lw=1.2, label=f"drop height {height:.0f} cm", gid="height")
+    ax.axhline(
+        expected * height,
+        color="tab:red",
+        ls="--",
+        lw=1.5,
+        label=f"expected apex: {np.sqrt(expected):.2f}^2 x height = {expected * height:.2f} cm",
+        gid="expected",
+    )
+    ratio = result.get("ratio")
+    if ratio is not None:
+        ax.axhline(
+            ratio * height, color="tab:green", lw=1, alpha=0.8, label=f"measured apex {ratio * height:.2f} cm", gid="measured"
+        )
+    ax.set(xlabel="time (s)", ylabel="gap (cm)", ylim=(-0.05 * height, 1.1 * height))
+    ax.grid(True, alpha=0.3)
+    ax.legend(loc="upper right", fontsize=8, framealpha=0.9)
+    if title is None:
+        measured = "no rebound found" if ratio is None else f"rebound ratio {ratio:.3f}"
+        title = f"Drop test: {measured}, expected {expected:.3f}"
+    ax.set_title(title, fontsize=10)
+    return fig

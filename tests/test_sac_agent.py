@@ -1,0 +1,59 @@
+"""The ball-balance SAC agent has the seed's networks and options."""
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import torch as th
+
+import course_lib  # noqa: F401
+from course_lib.agents import build_agent, load_config
+from course_lib.agents.networks import SoftplusLogStd
+from course_lib.training import TrainingOptions, train
+
+ENV_ID = "course_lib/KinovaBallBalance-v0"
+
+
+@pytest.fixture(scope="module")
+def agent():
+    return build_agent("sac", gym.make(ENV_ID), seed=0, learning_starts=50, batch_size=32)
+
+
+def count(module):
+    return sum(p.numel() for p in module.parameters())
+
+
+def test_network_shapes_match_the_original(agent):
+    actor, critic = agent.policy.actor, agent.policy.critic
+    assert count(critic.qf0) == 13_569 and count(critic.qf1) == 13_569  # "13.5k"
+    assert count(actor) == 13_476  # "13.4k": trunk 128-64, mean head 32, std head
+    assert [m.out_features for m in actor.latent_pi if isinstance(m, th.nn.Linear)] == [128, 64]
+    assert [m.out_features for m in actor.mu if isinstance(m, th.nn.Linear)] == [32, 2]
+    assert isinstance(actor.log_std, SoftplusLogStd)
+    assert not th.equal(critic.qf0[0].weight, critic.qf1[0].weight)  # initialised differently
+
+
+def test_std_head_is_a_softplus(agent):
+    head = agent.policy.actor.log_std
+    z = th.linspace(-5, 5, 11).reshape(-1, 1).repeat(1, 64)
+    with th.no_grad():
+        std = head(z).exp()
+        expected = th.nn.functional.softplus(head.linear(z)) + head.eps
+    th.testing.assert_close(std, expected)
+    assert bool((std > 0).all())
+
+
+def test_options(agent):
+    cfg = load_config("sac", ENV_ID)
+    assert cfg["agent"]["batch_size"] == 300 and cfg["agent"]["learning_starts"] == 1000
+    assert agent.buffer_size == 1_000_000 and agent.gamma == 0.99
+    assert cfg["training"]["stop_training_value"] == 700 and cfg["evaluator"]["num_episodes"] == 5
+
+
+def test_separate_learning_rates_survive_updates(agent):
+    opts = TrainingOptions(max_episodes=3, max_steps_per_episode=60, stop_training_criteria="None")
+    result = train(agent, options=opts, progress_bar=False)
+    assert result.total_steps > 50 and np.isfinite(result.critic_losses[-1])  # updates ran (learning_starts=50)
+    assert [g["lr"] for g in agent.policy.actor.optimizer.param_groups] == [1e-4]
+    assert [g["lr"] for g in agent.policy.critic.optimizer.param_groups] == [5e-4]
+    action, _ = agent.predict(np.zeros(22, dtype=np.float32), deterministic=True)
+    assert action.shape == (2,) and np.all(np.abs(action) <= 1)
