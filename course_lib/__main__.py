@@ -67,7 +67,7 @@ def cmd_simulate(args) -> int:
     lesson = _lesson(args.lesson)
     agent = _load_agent(lesson, args.agent)
     run = lesson.helpers.simulate(agent, seed=args.seed)
-    summary = {"return": run["return"], **{k: v for k, v in run.items() if k == "metrics"}}
+    summary = {k: v for k, v in run.items() if isinstance(v, (int, float, bool, dict))}  # scalars and metrics
     print(json.dumps(summary, indent=2, default=float))
     if args.plot:
         from .viz import plots

@@ -7,6 +7,7 @@ import random
 
 import gymnasium as gym
 import matplotlib
+import mujoco
 import numpy as np
 import pytest
 import torch
@@ -86,9 +87,14 @@ def test_ball_path_is_the_ball_in_the_world(env, recorded):
     path = traj.paths["ball"]
     assert path.shape == (len(traj), 3)
     u = env.unwrapped
-    np.testing.assert_allclose(path[-1], u.data.xpos[u._ball], atol=1e-9)  # env left at the last step
-    top, _ = u.plate_frame()
-    assert abs(path[0, 2] - (top[2] + u.ball_radius)) < 0.01  # starts resting on the plate
+    final = mujoco.MjData(u.model)  # the env is left at the last step; pose the ball from its qpos
+    final.qpos[:] = u.data.qpos
+    mujoco.mj_kinematics(u.model, final)
+    np.testing.assert_allclose(path[-1], final.xpos[u._ball], atol=1e-12)
+    env.reset(seed=0, options={"ball_position": START})  # the same reset: the ball at rest on the plate
+    np.testing.assert_allclose(path[0], u.data.xpos[u._ball], atol=1e-12)
+    top, rot = u.plate_frame()
+    np.testing.assert_allclose(rot.T @ (path[0] - top), [*START, u.ball_radius], atol=1e-9)
 
 
 def test_record_episode_with_an_untrained_sac_agent():
@@ -206,6 +212,19 @@ def test_plot_drop_test():
     (expected,) = by_gid(ax, "expected")
     assert expected.get_ydata()[0] == pytest.approx(100 * 0.1 * 0.89**2)
     assert len(by_gid(ax, "measured")) == (result["ratio"] is not None)
+    matplotlib.pyplot.close("all")
+
+
+def test_plot_losses():
+    from course_lib.training import TrainingResult
+
+    result = TrainingResult(window=2)
+    for k, (actor, critic) in enumerate([(np.nan, np.nan), (-1.0, 5.0), (-2.0, 0.5), (-3.0, 0.01)]):
+        result.add_episode(10.0 * k, 100, 100 * (k + 1), actor, critic)
+    fig = plots.plot_losses(result)
+    top, bottom = fig.axes
+    np.testing.assert_array_equal(top.lines[0].get_ydata()[1:], [-1.0, -2.0, -3.0])
+    assert bottom.get_yscale() == "log" and len(bottom.lines[0].get_xdata()) == 4
     matplotlib.pyplot.close("all")
 
 

@@ -35,11 +35,12 @@ def test_network_shapes_match_the_original(agent):
 def test_std_head_is_a_softplus(agent):
     head = agent.policy.actor.log_std
     z = th.linspace(-5, 5, 11).reshape(-1, 1).repeat(1, 64)
+    assert head.relu  # the original's Linear -> ReLU -> softplus
     with th.no_grad():
         std = head(z).exp()
-        expected = th.nn.functional.softplus(head.linear(z)) + head.eps
+        expected = th.nn.functional.softplus(th.relu(head.linear(z))) + head.eps
     th.testing.assert_close(std, expected)
-    assert bool((std > 0).all())
+    assert bool((std >= np.log(2.0)).all())  # the ReLU keeps the std at or above ln 2
 
 
 def test_options(agent):
@@ -57,3 +58,15 @@ def test_separate_learning_rates_survive_updates(agent):
     assert [g["lr"] for g in agent.policy.critic.optimizer.param_groups] == [5e-4]
     action, _ = agent.predict(np.zeros(22, dtype=np.float32), deterministic=True)
     assert action.shape == (2,) and np.all(np.abs(action) <= 1)
+
+
+def test_short_mode_caps_long_episodes(monkeypatch):
+    monkeypatch.setenv("COURSE_SHORT", "1")
+    agent = build_agent("sac", gym.make(ENV_ID), seed=0)
+    cfg = load_config("sac", ENV_ID)
+    from course_lib.training import Evaluator
+
+    options, evaluator = TrainingOptions.from_dict(cfg["training"]), Evaluator.from_dict(cfg["evaluator"])
+    result = train(agent, options=options, evaluator=evaluator, progress_bar=False)
+    assert 0 < result.total_steps <= 300 and max(result.episode_steps) <= 300
+    assert len(result.evaluation_statistics) == 1 and len(result.evaluation_returns[0]) == 1

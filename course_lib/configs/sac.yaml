@@ -15,7 +15,7 @@ course_lib/KinovaBallBalance-v0:
   networks:
     actor: [128, 64]              # common trunk
     actor_mean_head: [32]         # mean path: 32 units, then the action mean
-    actor_std: softplus_no_relu   # std path: linear -> softplus (see the notebook: no ReLU)
+    actor_std: softplus           # std path: linear -> ReLU -> softplus, as in the original
     critic: {observation: [], action: [], joint: [128, 64, 32]}  # [obs, action] joined first
   training:
     max_episodes: 6000

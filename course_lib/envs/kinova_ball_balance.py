@@ -70,7 +70,7 @@ class KinovaBallBalanceEnv(MujocoLessonEnv):
     **Reward** ``R = R_ball - R_plate - R_control``, each term in ``info``:
 
     * ``R_ball = exp(-BALL_REWARD_GAIN * d^2)``, ``d`` the ball's distance from the plate
-      centre (m): 1 at the centre, 0.61 at 5 cm, 0.14 at 10 cm;
+      centre (m): 1 at the centre, 0.98 at 1 cm, 0.84 at 3 cm, 0.61 at 5 cm, 0.14 at 10 cm;
     * ``R_plate = PLATE_PENALTY * (roll^2 + pitch^2 + yaw^2)``, the plate's angles (rad)
       relative to its level nominal orientation;
     * ``R_control = CONTROL_PENALTY * (tau6^2 + tau7^2)`` in N m.
@@ -97,7 +97,8 @@ class KinovaBallBalanceEnv(MujocoLessonEnv):
     Q6_NOMINAL, Q7_NOMINAL = math.radians(-65.0), math.radians(-90.0)
     JOINT_RESET_RANGE = math.radians(5.0)  # uniform +/- around the nominal angles
     BALL_RESET_RANGE = 0.1  # m, uniform +/- in x and y
-    BALL_REWARD_GAIN = 200.0  # 1/m^2
+    BALL_REWARD_GAIN = 200.0  # 1/m^2: guides the ball in from anywhere on the plate
+    PLATE_HALF_SIZE = 0.125  # m: the 0.25 m square plate (read from the model at construction)
     PLATE_PENALTY = 0.1
     CONTROL_PENALTY = 0.05
 

@@ -66,6 +66,7 @@ class MujocoLessonEnv(gym.Env):
     def _simulate(self) -> None:
         """Advance the physics by one agent step; fail loudly if MuJoCo became unstable."""
         mujoco.mj_step(self.model, self.data, nstep=self.frame_skip)
+        mujoco.mj_forward(self.model, self.data)  # positions, velocities, contacts of the new state
         if not np.all(np.isfinite(self.data.qpos)) or self.data.warning[mujoco.mjtWarning.mjWARN_BADQACC].number:
             raise RuntimeError(f"{type(self).__name__}: the simulation became unstable (NaN or bad acceleration). Reset the env.")
 

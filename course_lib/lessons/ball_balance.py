@@ -86,9 +86,12 @@ def evaluate(agent, episodes: int = 20, seed: int = 0) -> dict:
     """The lesson's bar: mean greedy return >= 700 over ``episodes`` random resets, the ball on
     the plate in every one, and from (0.1, -0.1) the ball within 1 cm of the centre at the end."""
     env = make_env()
-    runs = [simulate(agent, env=env, seed=seed + i) for i in range(episodes)]
+    try:
+        runs = [simulate(agent, env=env, seed=seed + i) for i in range(episodes)]
+        start = simulate(agent, env=env, seed=seed, ball_position=BAR_START)
+    finally:
+        env.close()
     returns = [r["return"] for r in runs]
-    start = simulate(agent, env=env, seed=seed, ball_position=BAR_START)
     final_distance = float(np.linalg.norm(start["ball_xy"][-1]))
     passed = float(np.mean(returns)) >= BAR_RETURN and not any(r["fell"] for r in runs) and not start["fell"]
     passed = passed and final_distance <= BAR_FINAL_DISTANCE

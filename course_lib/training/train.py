@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 import pathlib
@@ -104,8 +105,9 @@ def train(
     TrainingResult
         The history (see :class:`TrainingResult`); ``result.plot()`` draws the progress figure.
 
-    In short mode (``COURSE_SHORT=1``) the budget is cut to :data:`SHORT_MODE_STEPS`
-    environment steps and one evaluation at the end; nothing else changes.
+    In short mode (``COURSE_SHORT=1``) the budget is cut to about :data:`SHORT_MODE_STEPS`
+    environment steps (episodes of at most that many steps) and one greedy evaluation episode
+    at the end; nothing else changes.
     """
     options = options or TrainingOptions()
     if env is not None:
@@ -123,10 +125,13 @@ def train(
         result = _load_checkpoint(agent, checkpoint_dir)
     max_episodes = options.max_episodes
     if short_mode():
-        steps_per_episode = min(limit, env_limit or limit)
-        max_episodes = min(max_episodes, result.episodes + max(1, SHORT_MODE_STEPS // steps_per_episode))
+        # a few hundred steps in all: episodes of at most SHORT_MODE_STEPS, one greedy episode at the end
+        limit = min(limit, env_limit or limit, SHORT_MODE_STEPS)
+        agent.set_env(TimeLimit(base, max_episode_steps=limit))
+        max_episodes = min(max_episodes, result.episodes + max(1, SHORT_MODE_STEPS // limit))
+        options = dataclasses.replace(options, max_steps_per_episode=limit, max_episodes=max_episodes)
         if evaluator is not None:
-            evaluator = Evaluator(**{**evaluator.as_dict(), "evaluation_frequency": max_episodes})
+            evaluator = dataclasses.replace(evaluator, evaluation_frequency=max_episodes, num_episodes=1)
     remaining = max_episodes - result.episodes
     if remaining <= 0 or result.stop_reason.startswith(options.stop_training_criteria + " "):
         return result

@@ -12,6 +12,7 @@ __all__ = [
     "plot_reward_terms",
     "plot_joint_signals",
     "plot_drop_test",
+    "plot_losses",
 ]
 
 
@@ -92,6 +93,10 @@ def plot_lesson_run(lesson: str, run: dict):
         from ..envs.water_tank import watertank_requirement
 
         return plot_step_response(run, watertank_requirement())
+    if lesson == "ball_balance":
+        from ..envs.kinova_ball_balance import KinovaBallBalanceEnv
+
+        return plot_ball_path(run, KinovaBallBalanceEnv.PLATE_HALF_SIZE)
     raise ValueError(f"No standard figure for lesson {lesson!r}.")
 
 
@@ -130,7 +135,15 @@ def plot_ball_path(runs, plate_half_size: float, ax=None, title: str | None = No
         ax.plot(xy[:, 0], xy[:, 1], color=colour, lw=1.8, gid="path", label=label or "ball path")
         ax.plot(*xy[0], "o", color=colour, ms=8, mfc="white", mew=2, gid="start", label="start" if i == 0 else None)
         fell = bool(run.get("fell", False))
-        ax.plot(*xy[-1], "X" if fell else "x", color=colour, ms=10, mew=2.5, gid="end", label=("end" if i == 0 else None))
+        ax.plot(
+            *xy[-1],
+            "X" if fell else "x",
+            color=colour,
+            ms=10,
+            mew=2.5,
+            gid="end",
+            label=(("end (fell off)" if fell else "end") if i == 0 else None),
+        )
     margin = 0.08 * h
     ax.set(
         xlim=(-h - margin, h + margin), ylim=(-h - margin, h + margin), xlabel="x on the plate (cm)", ylabel="y on the plate (cm)"
@@ -237,4 +250,26 @@ def plot_drop_test(result: dict, ax=None, title: str | None = None):
         measured = "no rebound found" if ratio is None else f"rebound ratio {ratio:.3f}"
         title = f"Drop test: {measured}, expected {expected:.3f}"
     ax.set_title(title, fontsize=10)
+    return fig
+
+
+def plot_losses(result, title: str | None = None):
+    """Mean actor and critic losses per training episode (NaN, not drawn, before learning starts).
+
+    ``result`` is a :class:`~course_lib.training.TrainingResult`. The two losses have different
+    scales, so each gets its own axes.
+    """
+    fig, (top, bottom) = _two_rows()
+    episodes = np.arange(1, result.episodes + 1)
+    top.plot(episodes, result.actor_losses, color="tab:blue", lw=1.2, label="actor loss")
+    bottom.plot(episodes, result.critic_losses, color="tab:red", lw=1.2, label="critic loss")
+    critic = np.asarray(result.critic_losses, dtype=float)
+    if np.any(critic > 0) and np.nanmax(critic) > 100 * np.nanmin(critic[critic > 0]):
+        bottom.set_yscale("log")  # critic losses shrink by decades once the values are learnt
+    top.set(ylabel="actor loss")
+    bottom.set(xlabel="episode", ylabel="critic loss")
+    for ax in (top, bottom):
+        ax.grid(True, alpha=0.3)
+        ax.legend(loc="best", fontsize=8)
+    top.set_title(title or "Losses logged during training (mean over each episode's updates)", fontsize=10)
     return fig

@@ -1,0 +1,30 @@
+# DDPG hyperparameters, keyed by env id (rl-baselines3-zoo style). DDPG is SB3's DDPG: TD3
+# with one critic, no policy delay and no target policy smoothing.
+course_lib/QuadrupedWalk-v0:
+  agent:
+    learning_rate: 1.0e-3        # actor and critic, as in the original
+    buffer_size: 1000000
+    batch_size: 256
+    gamma: 0.99
+    tau: 0.001                   # target smoothing factor, as in the original
+    learning_starts: 1000
+    train_freq: 1
+    gradient_steps: 1
+  exploration:
+    type: ou                     # Ornstein-Uhlenbeck, at the agent's sample time
+    std: 0.1                     # action units ([-1, 1] normalised torques)
+    mean_attraction: 1.0
+  gradient_threshold: 1.0
+  networks:
+    actor: [256, 256]
+    critic: {observation: [256], action: [256], joint: [256]}
+  training:
+    max_episodes: 10000
+    max_steps_per_episode: 400
+    score_averaging_window_length: 250
+    stop_training_criteria: EvaluationStatistic
+    stop_training_value: 300.0
+    checkpoint_frequency: 25
+  evaluator:
+    evaluation_frequency: 25
+    num_episodes: 5
