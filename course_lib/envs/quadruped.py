@@ -167,6 +167,8 @@ class QuadrupedWalkEnv(MujocoLessonEnv):
         self.action_space = spaces.Box(-1.0, 1.0, shape=(8,), dtype=np.float32)
         self.observation_space = spaces.Box(*self._observation_bounds(), dtype=np.float32)
         self._contact_force = np.zeros(6)
+        self._leg_of_geom = {int(g): leg for leg, g in enumerate(self._feet)}  # foot geom id -> leg index
+        self._step_foot_forces = np.zeros((len(LEGS), 2))
         self._previous_action = np.zeros(8)
         self._steps = 0
         self._reset_to_key()
@@ -235,21 +237,32 @@ class QuadrupedWalkEnv(MujocoLessonEnv):
 
     @property
     def foot_forces(self) -> np.ndarray:
-        """Contact force on each foot, ``(4, 2)``: normal force and friction force magnitude, N.
+        """Contact force on each foot now, ``(4, 2)``: normal force and friction force magnitude, N.
 
         Summed over the foot's contacts, from ``mj_contactForce`` (the contact frame's first axis
-        is the normal). Forces are those of the last physics step.
+        is the normal); the forces of the last physics step.
         """
         out = np.zeros((len(LEGS), 2))
         d = self.data
-        for i in range(d.ncon):
-            g1, g2 = d.contact.geom[i]
-            for leg, foot in enumerate(self._feet):
-                if foot in (g1, g2):
-                    mujoco.mj_contactForce(self.model, d, i, self._contact_force)
-                    out[leg, 0] += abs(self._contact_force[0])
-                    out[leg, 1] += math.hypot(self._contact_force[1], self._contact_force[2])
+        if d.ncon == 0:
+            return out
+        f = self._contact_force
+        for i, (g1, g2) in enumerate(d.contact.geom[: d.ncon].tolist()):  # plain Python: few contacts
+            legs = [self._leg_of_geom[g] for g in (g1, g2) if g in self._leg_of_geom]
+            if legs:
+                mujoco.mj_contactForce(self.model, d, i, f)
+                normal, friction = abs(f[0]), math.hypot(f[1], f[2])
+                for leg in legs:
+                    out[leg, 0] += normal
+                    out[leg, 1] += friction
         return out
+
+    @property
+    def step_foot_forces(self) -> np.ndarray:
+        """The foot forces (as ``foot_forces``) averaged over the physics steps of the last agent
+        step: the contact impulse divided by Ts, what the observation reports. Zero after a reset
+        (the feet just touch)."""
+        return self._step_foot_forces.copy()
 
     @property
     def head_height(self) -> float:
@@ -268,6 +281,32 @@ class QuadrupedWalkEnv(MujocoLessonEnv):
     def foot_heights(self) -> np.ndarray:
         """Height of the lowest point of each foot sphere above the floor, m."""
         return self.data.geom_xpos[self._feet, 2] - self.foot_radius
+
+    def standing_torques(self, joint_angles: np.ndarray | None = None) -> np.ndarray:
+        """Joint torques (N m, ``JOINTS`` order) that hold the robot still in a pose.
+
+        Static equilibrium of the floating robot, torso level, feet on the floor carrying vertical
+        forces only (the minimum-norm split of the weight among the four feet, which also
+        balances the pitch and roll moments). At the stand pose: knees 5.30 N m (front) and
+        4.14 N m (rear), hips 0.57 N m; the front feet carry 21.9 N each, the rear 17.4 N.
+        Leaves ``data`` at that pose: call it before ``reset``, not during an episode.
+        """
+        m, d = self.model, self.data
+        q = self.stand_angles if joint_angles is None else np.asarray(joint_angles, dtype=float).reshape(8)
+        self._reset_to_key()
+        d.qpos[self._qpos] = q
+        mujoco.mj_kinematics(m, d)
+        d.qpos[self._root_qpos + 2] -= float(np.min(self.foot_heights))
+        mujoco.mj_forward(m, d)
+        jac = np.zeros((len(LEGS), m.nv))
+        jacp = np.zeros((3, m.nv))
+        for leg, foot in enumerate(self._feet):
+            point = d.geom_xpos[foot] - np.array([0.0, 0.0, self.foot_radius])
+            mujoco.mj_jac(m, d, jacp, None, point, m.geom_bodyid[foot])
+            jac[leg] = jacp[2]
+        base = slice(self._root_qvel, self._root_qvel + 6)
+        forces = np.linalg.lstsq(jac[:, base].T, d.qfrc_bias[base], rcond=None)[0]
+        return d.qfrc_bias[self._qvel] - jac[:, self._qvel].T @ forces
 
     def height_error(self) -> float:
         """Scaled height error ``(z - DESIRED_HEIGHT) / DESIRED_HEIGHT``."""
@@ -291,6 +330,16 @@ class QuadrupedWalkEnv(MujocoLessonEnv):
         return next((rule for rule in TERMINATION_RULES if checks[rule]), None)
 
     # ------------------------------------------------------------------ gym API pieces
+    def _simulate(self) -> None:
+        """The base class's agent step, one physics step at a time to average the foot forces."""
+        total = np.zeros((len(LEGS), 2))
+        for _ in range(self.frame_skip):
+            mujoco.mj_step(self.model, self.data)
+            total += self.foot_forces
+        self._step_foot_forces = total / self.frame_skip
+        if not np.all(np.isfinite(self.data.qpos)) or self.data.warning[mujoco.mjtWarning.mjWARN_BADQACC].number:
+            raise RuntimeError(f"{type(self).__name__}: the simulation became unstable (NaN or bad acceleration). Reset the env.")
+
     def _observation(self) -> np.ndarray:
         x, y, z = self.torso_position
         vx, vy, vz = self.torso_linear_velocity
@@ -302,7 +351,7 @@ class QuadrupedWalkEnv(MujocoLessonEnv):
                 self.torso_angular_velocity / self.ANGULAR_VELOCITY_SCALE,
                 self.joint_angles / self.JOINT_ANGLE_SCALE,
                 self.joint_velocities / self.JOINT_VELOCITY_SCALE,
-                self.foot_forces.reshape(-1) / self.force_scale,
+                self._step_foot_forces.reshape(-1) / self.force_scale,
                 self._previous_action,
             ]
         )
@@ -314,7 +363,7 @@ class QuadrupedWalkEnv(MujocoLessonEnv):
             "forward_velocity": float(forward_velocity),
             "alive_bonus": self.alive_bonus,
             "height_penalty": -self.HEIGHT_WEIGHT * self.height_error() ** 2,
-            "pitch_penalty": -self.PITCH_WEIGHT * pitch**2,
+            "pitch_penalty": -self.PITCH_WEIGHT * float(pitch) ** 2,
             "control_penalty": -self.CONTROL_WEIGHT * float(np.sum(action**2)),
         }
 
@@ -350,6 +399,7 @@ class QuadrupedWalkEnv(MujocoLessonEnv):
         d.ctrl[:] = 0.0
         mujoco.mj_forward(self.model, d)
         self._previous_action = np.zeros(8)
+        self._step_foot_forces = np.zeros((len(LEGS), 2))
         self._steps = 0
         return self._observation(), self._info(None, None)
 
@@ -380,13 +430,15 @@ class QuadrupedWalkEnv(MujocoLessonEnv):
         return self._observation(), reward, terminated, truncated, self._info(terms, reason)
 
 
-def stand_pd_action(env: QuadrupedWalkEnv, kp: float = 100.0, kd: float = 2.0, target: np.ndarray | None = None) -> np.ndarray:
-    """A PD controller that holds the joints at the standing angles (or ``target``).
+def stand_pd_action(
+    env: QuadrupedWalkEnv, kp: float = 60.0, kd: float = 1.5, feedforward: np.ndarray | None = None
+) -> np.ndarray:
+    """A PD controller that holds the joints at the standing angles.
 
-    Torque ``kp (q* - q) - kd dq`` (N m per rad, N m s per rad), saturated at the torque limit
-    and returned as a normalised action. With the defaults it holds the robot up: the
-    torso sags to about 0.486 m and the knees carry about 4-6 N m of the 10 N m limit.
+    Torque ``feedforward + kp (q* - q) - kd dq`` (N m, with ``kp`` in N m/rad and ``kd`` in
+    N m s/rad; pass ``env.standing_torques()`` as ``feedforward`` to remove the sag), saturated
+    at the torque limit and returned as a normalised action.
     """
-    q_star = env.stand_angles if target is None else np.asarray(target, dtype=float)
-    tau = kp * (q_star - env.joint_angles) - kd * env.joint_velocities
+    ff = 0.0 if feedforward is None else np.asarray(feedforward, dtype=float)
+    tau = ff + kp * (env.stand_angles - env.joint_angles) - kd * env.joint_velocities
     return np.clip(tau / env.TORQUE_LIMIT, -1.0, 1.0).astype(np.float32)
