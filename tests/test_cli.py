@@ -53,3 +53,13 @@ def test_short_training_run_and_resume(tmp_path, monkeypatch, capsys):
     assert "6 episodes" in capsys.readouterr().out  # 3 short-mode episodes, then 3 more
     with pytest.raises(SystemExit, match="short mode"):
         main(["train", "watertank", "--seed", "0", "--run-dir", str(run_dir), "--no-progress", "--publish"])
+
+
+def test_simulate_every_lesson_with_a_figure(capsys, tmp_path):
+    from course_lib.lessons import LESSONS
+
+    for name in LESSONS:
+        figure = tmp_path / f"{name}.png"
+        assert main(["simulate", name, "--plot", str(figure)]) == 0
+        assert '"return"' in capsys.readouterr().out
+        assert figure.stat().st_size > 10_000

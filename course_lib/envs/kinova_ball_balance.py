@@ -113,6 +113,7 @@ class KinovaBallBalanceEnv(MujocoLessonEnv):
         height: int = 480,
     ):
         super().__init__(render_mode=render_mode, width=width, height=height)
+        self._ball_cache = (None, None)
         if not (0.005 <= ball_radius <= 0.06):
             raise ValueError(f"ball_radius must be in [0.005, 0.06] m, got {ball_radius}.")
         if not (0.0005 <= ball_mass <= 0.5):
@@ -199,13 +200,22 @@ class KinovaBallBalanceEnv(MujocoLessonEnv):
 
     def ball_on_plate(self) -> tuple[np.ndarray, np.ndarray]:
         """Ball centre (x, y, z) in the plate frame, from the top-surface centre, and its rate."""
+        key = self.data.qpos.tobytes() + self.data.qvel.tobytes()
+        if self._ball_cache[0] != key:  # computed once per state: observation, reward, termination share it
+            self._ball_cache = (key, self._compute_ball_on_plate())
+        rel, rate = self._ball_cache[1]
+        return rel.copy(), rate.copy()
+
+    def _compute_ball_on_plate(self) -> tuple[np.ndarray, np.ndarray]:
         p_site, rot = self.plate_frame()
         rel = rot.T @ (self.data.xpos[self._ball] - p_site)
         vel6 = np.zeros(6)
         mujoco.mj_objectVelocity(self.model, self.data, mujoco.mjtObj.mjOBJ_SITE, self._site, vel6, 0)
         omega_world, v_site = vel6[:3], vel6[3:]
         v_ball = self.data.qvel[self._ball_qvel : self._ball_qvel + 3]
-        rate = rot.T @ (v_ball - v_site) - np.cross(rot.T @ omega_world, rel)
+        w = rot.T @ omega_world  # plate's angular velocity in its own frame
+        w_cross_rel = np.array([w[1] * rel[2] - w[2] * rel[1], w[2] * rel[0] - w[0] * rel[2], w[0] * rel[1] - w[1] * rel[0]])
+        rate = rot.T @ (v_ball - v_site) - w_cross_rel  # d/dt of the plate-frame position
         return rel, rate
 
     def plate_angles(self) -> np.ndarray:
@@ -222,7 +232,7 @@ class KinovaBallBalanceEnv(MujocoLessonEnv):
         mujoco.mj_objectVelocity(self.model, self.data, mujoco.mjtObj.mjOBJ_BODY, self._plate, vel6, 1)
         omega_local = vel6[:3]
         qdot = np.zeros(4)
-        mujoco.mju_mulQuat(qdot, q, np.r_[0.0, omega_local])
+        mujoco.mju_mulQuat(qdot, q, np.array([0.0, *omega_local]))
         return q, 0.5 * qdot
 
     # ------------------------------------------------------------------ gym API pieces

@@ -53,7 +53,8 @@ class QuadrupedWalkEnv(MujocoLessonEnv):
     back: "vertical" is MuJoCo z, "lateral" is MuJoCo y.
 
     **Observation** (``Box(44,)``, float32), each entry divided by the constant given, so that
-    it stays within about [-1, 1] while the robot walks (random torques reach about 1.5):
+    it stays within about [-1, 1] (under random torques the largest seen is 1.4, a knee
+    velocity):
 
     ======  =====================================================  =====  =====================
     index   quantity                                               unit   normalised by
@@ -70,12 +71,16 @@ class QuadrupedWalkEnv(MujocoLessonEnv):
             order: front_left, front_right, rear_left, rear_right
     20-27   joint velocities, same order                           rad/s  ``JOINT_VELOCITY_SCALE``
     28-35   per leg (same order): the foot's normal contact        N      ``force_scale``: the
-            force, then the magnitude of its friction force                robot's weight m g
+            force, then the magnitude of its friction force,               robot's weight m g
+            each averaged over the agent step (impulse / Ts)               (78.5 N)
     36-43   the previous action (normalised torques), joint order  -      1
     ======  =====================================================  =====  =====================
 
-    At the standing pose the height entry is 1.0016, the quaternion (1, 0, 0, 0) and each
-    foot's normal force about 0.25 (a quarter of the weight).
+    At the standing pose the height entry is 1.0016, the quaternion (1, 0, 0, 0), the hip and
+    knee entries -0.262 and 0.524, and, once the robot stands on its feet, each foot's normal
+    force about 0.25 (0.28 front, 0.22 rear: the legs' mass sits forward of the hips). Forces
+    are zero right after a reset (the feet just touch). Angles, rates and forces come from the
+    state at the end of the step.
 
     **Action** (``Box(8,)`` in ``[-1, 1]``): normalised joint torques in ``JOINTS`` order
     (front_left hip, front_left knee, front_right hip, ...), times ``TORQUE_LIMIT = 10`` N m.
@@ -111,8 +116,13 @@ class QuadrupedWalkEnv(MujocoLessonEnv):
     ``+/- JOINT_VELOCITY_NOISE = 0.1`` rad/s (from ``self.np_random``); the torso level, at rest,
     above the origin, at the height at which the lowest foot just touches the floor (nothing
     penetrates). ``options``: ``joint_angles`` and ``joint_velocities`` (8 values each, joint
-    order) replace the random draws. With zero torques the robot sags and falls (``fallen``
-    after about 0.4 s); ``stand_pd_action`` is a PD controller that holds it up.
+    order) replace the random draws.
+
+    **Torque authority**: holding the stand pose statically takes 5.30 N m at the front knees,
+    4.14 N m at the rear knees and 0.57 N m at the hips (``standing_torques()``), about half the
+    10 N m limit. With zero torques the robot collapses (``fallen`` after about 0.2 s);
+    ``stand_pd_action`` with those torques as feedforward holds it at 0.500 m for the whole
+    episode from every random reset tried (50 of 50, peak 7.9 N m, return about 17.4).
 
     **Arguments**: ``render_mode="rgb_array"`` (headless rendering needs ``MUJOCO_GL=egl`` on
     machines without a display), ``width``, ``height``, ``camera`` (default: the model's
@@ -138,7 +148,9 @@ class QuadrupedWalkEnv(MujocoLessonEnv):
     JOINT_ANGLE_SCALE = math.pi  # rad
     JOINT_VELOCITY_SCALE = 20.0  # rad/s
 
-    def __init__(self, render_mode: str | None = None, width: int = 640, height: int = 480, camera: str | int | None = TRACK_CAMERA):
+    def __init__(
+        self, render_mode: str | None = None, width: int = 640, height: int = 480, camera: str | int | None = TRACK_CAMERA
+    ):
         super().__init__(render_mode=render_mode, width=width, height=height, camera=camera)
         m = self.model
         name = lambda kind, n: mujoco.mj_name2id(m, kind, n)  # noqa: E731
@@ -152,9 +164,11 @@ class QuadrupedWalkEnv(MujocoLessonEnv):
         self._tail = name(mujoco.mjtObj.mjOBJ_SITE, TAIL_SITE)
         self._floor = name(mujoco.mjtObj.mjOBJ_GEOM, FLOOR_GEOM)
         self._key = name(mujoco.mjtObj.mjOBJ_KEY, STAND_KEY)
-        ids = [self._torso, root, *joints, *self._actuators, *self._feet, *self._knees, self._head, self._tail, self._floor, self._key]
-        if min(ids) < 0:
-            raise ValueError(f"{self.MODEL_FILE} lacks a named element the env needs (torso, root, joints, actuators, feet, sites, floor, stand).")
+        sites = [*self._knees, self._head, self._tail]
+        if min(self._torso, root, *joints, *self._actuators, *self._feet, *sites, self._floor, self._key) < 0:
+            raise ValueError(
+                f"{self.MODEL_FILE} lacks an element the env needs (torso, root, joints, actuators, feet, sites, floor, key)."
+            )
         self._root_qpos, self._root_qvel = int(m.jnt_qposadr[root]), int(m.jnt_dofadr[root])
         self._qpos = np.array([m.jnt_qposadr[j] for j in joints])
         self._qvel = np.array([m.jnt_dofadr[j] for j in joints])
@@ -240,7 +254,7 @@ class QuadrupedWalkEnv(MujocoLessonEnv):
         """Contact force on each foot now, ``(4, 2)``: normal force and friction force magnitude, N.
 
         Summed over the foot's contacts, from ``mj_contactForce`` (the contact frame's first axis
-        is the normal); the forces of the last physics step.
+        is the normal), at the current state.
         """
         out = np.zeros((len(LEGS), 2))
         d = self.data
@@ -289,14 +303,14 @@ class QuadrupedWalkEnv(MujocoLessonEnv):
         forces only (the minimum-norm split of the weight among the four feet, which also
         balances the pitch and roll moments). At the stand pose: knees 5.30 N m (front) and
         4.14 N m (rear), hips 0.57 N m; the front feet carry 21.9 N each, the rear 17.4 N.
-        Leaves ``data`` at that pose: call it before ``reset``, not during an episode.
+        Computed on a scratch copy: the episode's state is left alone.
         """
-        m, d = self.model, self.data
-        q = self.stand_angles if joint_angles is None else np.asarray(joint_angles, dtype=float).reshape(8)
-        self._reset_to_key()
-        d.qpos[self._qpos] = q
+        m = self.model
+        d = mujoco.MjData(m)
+        mujoco.mj_resetDataKeyframe(m, d, self._key)
+        d.qpos[self._qpos] = self.stand_angles if joint_angles is None else np.asarray(joint_angles, dtype=float).reshape(8)
         mujoco.mj_kinematics(m, d)
-        d.qpos[self._root_qpos + 2] -= float(np.min(self.foot_heights))
+        d.qpos[self._root_qpos + 2] -= float(np.min(d.geom_xpos[self._feet, 2])) - self.foot_radius
         mujoco.mj_forward(m, d)
         jac = np.zeros((len(LEGS), m.nv))
         jacp = np.zeros((3, m.nv))
@@ -337,6 +351,9 @@ class QuadrupedWalkEnv(MujocoLessonEnv):
             mujoco.mj_step(self.model, self.data)
             total += self.foot_forces
         self._step_foot_forces = total / self.frame_skip
+        # mj_step leaves positions, frames and velocities derived from the state *before* its
+        # last integration; recompute them so the observation and the checks see the new state.
+        mujoco.mj_forward(self.model, self.data)
         if not np.all(np.isfinite(self.data.qpos)) or self.data.warning[mujoco.mjtWarning.mjWARN_BADQACC].number:
             raise RuntimeError(f"{type(self).__name__}: the simulation became unstable (NaN or bad acceleration). Reset the env.")
 
@@ -431,13 +448,18 @@ class QuadrupedWalkEnv(MujocoLessonEnv):
 
 
 def stand_pd_action(
-    env: QuadrupedWalkEnv, kp: float = 60.0, kd: float = 1.5, feedforward: np.ndarray | None = None
+    env: QuadrupedWalkEnv, kp: float = 40.0, kd: float = 1.0, feedforward: np.ndarray | None = None
 ) -> np.ndarray:
     """A PD controller that holds the joints at the standing angles.
 
     Torque ``feedforward + kp (q* - q) - kd dq`` (N m, with ``kp`` in N m/rad and ``kd`` in
-    N m s/rad; pass ``env.standing_torques()`` as ``feedforward`` to remove the sag), saturated
-    at the torque limit and returned as a normalised action.
+    N m s/rad), saturated at the torque limit and returned as a normalised action. Pass
+    ``env.standing_torques()`` (compute it once) as ``feedforward``: the robot
+    then stands at 0.500 m without saturating. Without it the PD alone must make the holding
+    torque from an angle error: at ``kp=40`` the robot sags until the knees saturate and it
+    falls in most episodes; at ``kp=60, kd=1.5`` it stands, 2.6 cm low (which the height
+    penalty makes cost about 0.13 per step, more than the alive bonus). Stiffer gains
+    (``kp >= 100``) oscillate at the agent's 40 Hz and tip the torso over.
     """
     ff = 0.0 if feedforward is None else np.asarray(feedforward, dtype=float)
     tau = ff + kp * (env.stand_angles - env.joint_angles) - kd * env.joint_velocities
