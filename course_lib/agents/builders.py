@@ -116,7 +116,8 @@ def build_agent(
         elif nets.get("actor_std") == "softplus_no_relu":
             policy_kwargs["softplus_std"] = "no_relu"
     if "exploration" in config and algorithm in ("td3", "ddpg"):
-        dt = getattr(env.unwrapped, "Ts", None)
+        u = env.unwrapped
+        dt = getattr(u, "SAMPLE_TIME", None) or getattr(u, "Ts", None)  # the agent's sample time (s)
         agent_kwargs["action_noise"] = _exploration_noise(config["exploration"], env.action_space, dt)
     model = ALGORITHMS[algorithm](
         _POLICIES[algorithm], env, policy_kwargs=policy_kwargs, seed=seed, verbose=verbose, device=device, **agent_kwargs

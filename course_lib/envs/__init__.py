@@ -12,6 +12,7 @@ __all__ = ["ENV_SPECS", "WaterTankEnv", "register_envs"]  # MuJoCo envs load laz
 ENV_SPECS: dict[str, tuple[str, int]] = {
     "course_lib/WaterTank-v0": ("course_lib.envs.water_tank:WaterTankEnv", 100),
     "course_lib/KinovaBallBalance-v0": ("course_lib.envs.kinova_ball_balance:KinovaBallBalanceEnv", 1000),
+    "course_lib/QuadrupedWalk-v0": ("course_lib.envs.quadruped:QuadrupedWalkEnv", 400),
 }
 
 

@@ -149,9 +149,15 @@ class QuadrupedWalkEnv(MujocoLessonEnv):
     JOINT_VELOCITY_SCALE = 20.0  # rad/s
 
     def __init__(
-        self, render_mode: str | None = None, width: int = 640, height: int = 480, camera: str | int | None = TRACK_CAMERA
+        self,
+        render_mode: str | None = None,
+        width: int = 640,
+        height: int = 480,
+        camera: str | int | None = TRACK_CAMERA,
+        stance_feedforward: bool = False,
     ):
         super().__init__(render_mode=render_mode, width=width, height=height, camera=camera)
+        self.stance_feedforward = bool(stance_feedforward)
         m = self.model
         name = lambda kind, n: mujoco.mj_name2id(m, kind, n)  # noqa: E731
         self._torso = name(mujoco.mjtObj.mjOBJ_BODY, TORSO_BODY)
@@ -187,6 +193,8 @@ class QuadrupedWalkEnv(MujocoLessonEnv):
         self._steps = 0
         self._reset_to_key()
         mujoco.mj_forward(m, self.data)
+        # constant torques that hold the stand pose, added to the agent's when stance_feedforward is on
+        self.feedforward = self.standing_torques() if self.stance_feedforward else np.zeros(8)
 
     @staticmethod
     def _observation_bounds() -> tuple[np.ndarray, np.ndarray]:
@@ -434,7 +442,7 @@ class QuadrupedWalkEnv(MujocoLessonEnv):
     def step(self, action):
         a = self._checked(action)
         x_before = float(self.data.xipos[self._torso][0])
-        self.data.ctrl[self._actuators] = self.TORQUE_LIMIT * a
+        self.data.ctrl[self._actuators] = self.feedforward + self.TORQUE_LIMIT * a  # motors limit the sum to +/-10 N m
         self._simulate()
         self._steps += 1
         self._previous_action = a

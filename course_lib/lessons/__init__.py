@@ -54,6 +54,20 @@ LESSONS: dict[str, Lesson] = {
         ),
         module="ball_balance",
     ),
+    "quadruped": Lesson(
+        name="quadruped",
+        title="Quadruped locomotion",
+        env_id="course_lib/QuadrupedWalk-v0",
+        algorithm="ddpg",
+        pretrained="quadruped_ddpg",
+        notebook="02_quadruped_ddpg.ipynb",
+        bar=Bar(
+            "mean greedy return >= 190 over 10 random resets, >= 300 on the best, no falls, "
+            "and at least 2 m of forward travel in 10 s",
+            episodes=10,
+        ),
+        module="quadruped",
+    ),
     "watertank": Lesson(
         name="watertank",
         title="Reward generation for a water tank",
