@@ -38,10 +38,19 @@ def _set_threads(n: int | None) -> None:
 
 
 def _load_agent(lesson, agent_arg: str):
-    from .pretrained import load_pretrained
+    from .pretrained import PretrainedError, load_pretrained
 
     if agent_arg == "pretrained":
-        return load_pretrained(lesson.pretrained)
+        if not lesson.published:
+            raise SystemExit(
+                f"error: lesson {lesson.name!r} ships no pretrained agent yet. Train one with "
+                f"`python -m course_lib train {lesson.name} --seed 0`, "
+                f"then pass --agent runs/{lesson.pretrained}_seed0/final.zip."
+            )
+        try:
+            return load_pretrained(lesson.pretrained)
+        except PretrainedError as exc:
+            raise SystemExit(f"error: {exc}") from None
     if agent_arg == "untrained":
         from .agents import build_agent
 

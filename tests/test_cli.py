@@ -56,10 +56,19 @@ def test_short_training_run_and_resume(tmp_path, monkeypatch, capsys):
 
 
 def test_simulate_every_lesson_with_a_figure(capsys, tmp_path):
-    from course_lib.lessons import LESSONS
+    from course_lib.lessons import published_lessons
 
-    for name in LESSONS:
+    for name in published_lessons():
         figure = tmp_path / f"{name}.png"
         assert main(["simulate", name, "--plot", str(figure)]) == 0
         assert '"return"' in capsys.readouterr().out
         assert figure.stat().st_size > 10_000
+
+
+def test_unpublished_lesson_says_how_to_train(capsys):
+    from course_lib.lessons import LESSONS
+
+    for name, lesson in LESSONS.items():
+        if not lesson.published:
+            with pytest.raises(SystemExit, match=f"train {name} --seed 0"):
+                main(["simulate", name])

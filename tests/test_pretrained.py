@@ -6,14 +6,16 @@ import shutil
 import pytest
 
 import course_lib
-from course_lib.lessons import LESSONS
+from course_lib.lessons import LESSONS, published_lessons
 from course_lib.pretrained import PretrainedError, load_manifest, load_pretrained, pretrained_dir, sha256_of
 
 MANIFEST = load_manifest()
 
 
-def test_every_lesson_ships_a_manifest_entry():
-    for lesson in LESSONS.values():
+def test_published_lessons_match_the_manifest():
+    # a lesson is marked published exactly when its agent is in the manifest
+    assert {lesson.pretrained for lesson in published_lessons().values()} == set(MANIFEST)
+    for lesson in published_lessons().values():
         assert lesson.pretrained in MANIFEST, f"pretrained/manifest.json lacks {lesson.pretrained}"
         entry = MANIFEST[lesson.pretrained]
         for key in ("file", "sha256", "command", "steps", "episodes", "wall_time_s", "versions", "evaluation"):
@@ -23,7 +25,7 @@ def test_every_lesson_ships_a_manifest_entry():
         assert sha256_of(pretrained_dir() / entry["file"]) == entry["sha256"]
 
 
-@pytest.mark.parametrize("name", sorted(LESSONS))
+@pytest.mark.parametrize("name", sorted(published_lessons()))
 def test_pretrained_agent_meets_its_bar(name):
     lesson = LESSONS[name]
     agent = course_lib.load_pretrained(lesson.pretrained)

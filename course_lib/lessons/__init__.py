@@ -5,7 +5,7 @@ from __future__ import annotations
 import importlib
 from dataclasses import dataclass
 
-__all__ = ["Bar", "Lesson", "LESSONS", "get_lesson"]
+__all__ = ["Bar", "Lesson", "LESSONS", "get_lesson", "published_lessons"]
 
 
 @dataclass(frozen=True)
@@ -33,6 +33,7 @@ class Lesson:
     notebook: str
     bar: Bar
     module: str
+    published: bool = True  # a pretrained agent that passes the bar ships in pretrained/
 
     @property
     def helpers(self):
@@ -67,6 +68,7 @@ LESSONS: dict[str, Lesson] = {
             episodes=10,
         ),
         module="quadruped",
+        published=False,  # no agent passes the bar yet: the notebook trains its own
     ),
     "watertank": Lesson(
         name="watertank",
@@ -83,6 +85,11 @@ LESSONS: dict[str, Lesson] = {
         module="watertank",
     ),
 }
+
+
+def published_lessons() -> dict[str, Lesson]:
+    """The lessons whose pretrained agent ships (and is tested against its bar)."""
+    return {name: lesson for name, lesson in LESSONS.items() if lesson.published}
 
 
 def get_lesson(name: str) -> Lesson:
