@@ -68,5 +68,7 @@ def test_short_mode_caps_long_episodes(monkeypatch):
 
     options, evaluator = TrainingOptions.from_dict(cfg["training"]), Evaluator.from_dict(cfg["evaluator"])
     result = train(agent, options=options, evaluator=evaluator, progress_bar=False)
-    assert 0 < result.total_steps <= 300 and max(result.episode_steps) <= 300
+    # about 300 steps: training stops at the first episode end past 300, episodes last <= 300 steps
+    assert 300 <= result.total_steps < 600 and max(result.episode_steps) <= 300
+    assert "step budget" in result.stop_reason
     assert len(result.evaluation_statistics) == 1 and len(result.evaluation_returns[0]) == 1

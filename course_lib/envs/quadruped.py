@@ -309,8 +309,9 @@ class QuadrupedWalkEnv(MujocoLessonEnv):
 
         Static equilibrium of the floating robot, torso level, feet on the floor carrying vertical
         forces only (the minimum-norm split of the weight among the four feet, which also
-        balances the pitch and roll moments). At the stand pose: knees 5.30 N m (front) and
-        4.14 N m (rear), hips 0.57 N m; the front feet carry 21.9 N each, the rear 17.4 N.
+        balances the pitch and roll moments). At the stand pose: knees -5.30 N m (front) and
+        -4.14 N m (rear), hips -0.57 N m (negative: towards straightening the legs, against
+        gravity); the front feet carry 21.9 N each, the rear 17.4 N.
         Computed on a scratch copy: the episode's state is left alone.
         """
         m = self.model

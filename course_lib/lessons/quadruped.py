@@ -2,15 +2,57 @@
 
 from __future__ import annotations
 
+import copy
+from collections.abc import Mapping
+
 import gymnasium as gym
 import numpy as np
 
-__all__ = ["ENV_ID", "make_env", "simulate", "evaluate"]
+from ..envs.quadruped import JOINTS, LEGS, QuadrupedWalkEnv, stand_pd_action
+from .ball_balance import fix_random_streams, restore_random_streams, show_3d
+
+__all__ = [
+    "ENV_ID",
+    "OBSERVATION_NAMES",
+    "ACTION_NAMES",
+    "REWARD_TERMS",
+    "make_env",
+    "simulate",
+    "evaluate",
+    "StandingController",
+    "ZeroTorque",
+    "trajectory_of",
+    "record_episode",
+    "reward_breakdown",
+    "breakdown_table",
+    "noise_summary",
+    "noise_sample",
+    "show_3d",
+    "fix_random_streams",
+    "restore_random_streams",
+]
 
 ENV_ID = "course_lib/QuadrupedWalk-v0"
 BAR_MEAN_RETURN = 190.0  # the older example's bar, over 10 greedy episodes
 BAR_BEST_RETURN = 300.0  # the current example's bar, on the best of them
 BAR_TRAVEL = 2.0  # m forward in 10 s
+
+#: One name per entry of the 44-element observation (the table of ``QuadrupedWalkEnv``), in order.
+OBSERVATION_NAMES = (
+    "torso_z", "torso_y",
+    "torso_qw", "torso_qx", "torso_qy", "torso_qz",
+    "torso_vx", "torso_vz", "torso_vy",
+    "roll_rate", "pitch_rate", "yaw_rate",
+    *(f"{joint}_angle" for joint in JOINTS),
+    *(f"{joint}_velocity" for joint in JOINTS),
+    *(f"{leg}_foot_{force}" for leg in LEGS for force in ("normal", "friction")),
+    *(f"{joint}_prev" for joint in JOINTS),
+)  # fmt: skip
+ACTION_NAMES = JOINTS  # normalised torques, front_left_hip, front_left_knee, front_right_hip, ...
+#: The reward terms the env reports in ``info`` (with their signs: they sum to the reward).
+REWARD_TERMS = ("forward_velocity", "alive_bonus", "height_penalty", "pitch_penalty", "control_penalty")
+_ANGLES = slice(12, 20)  # joint angles in the observation
+_VELOCITIES = slice(20, 28)  # joint velocities in the observation
 
 
 def make_env(**kwargs) -> gym.Env:
@@ -24,7 +66,12 @@ def simulate(agent, env: gym.Env | None = None, seed: int | None = 0, record_qpo
     env = env or make_env()
     obs, info = env.reset(seed=seed)
     u = env.unwrapped
-    rec = {"t": [info["time"]], "obs": [obs], "torso_position": [info["torso_position"]], "torso_rpy": [info["torso_orientation_rpy"]]}
+    rec = {
+        "t": [info["time"]],
+        "obs": [obs],
+        "torso_position": [info["torso_position"]],
+        "torso_rpy": [info["torso_orientation_rpy"]],
+    }
     rec.update({k: [] for k in ("action", "reward", "terms")})
     qpos = [u.data.qpos.copy()] if record_qpos else []
     terminated = truncated = False
@@ -33,7 +80,7 @@ def simulate(agent, env: gym.Env | None = None, seed: int | None = 0, record_qpo
         obs, reward, terminated, truncated, info = env.step(action)
         rec["t"].append(info["time"]), rec["obs"].append(obs), rec["action"].append(action), rec["reward"].append(reward)
         rec["torso_position"].append(info["torso_position"]), rec["torso_rpy"].append(info["torso_orientation_rpy"])
-        rec["terms"].append({k: v for k, v in info.items() if isinstance(v, float) and k != "time"})
+        rec["terms"].append({k: info[k] for k in REWARD_TERMS})
         if record_qpos:
             qpos.append(u.data.qpos.copy())
     out = {k: np.asarray(v) for k, v in rec.items() if k != "terms"}
@@ -80,3 +127,156 @@ def evaluate(agent, episodes: int = 10, seed: int = 0) -> dict:
         "returns": returns,
         "termination_reasons": [r["termination_reason"] for r in runs],
     }
+
+
+# ----------------------------------------------------------------------------------------------
+# Baseline controllers (agent-like: predict(obs, deterministic=True) -> (action, None))
+# ----------------------------------------------------------------------------------------------
+
+
+class StandingController:
+    """The env's ``stand_pd_action`` as an agent: holds the standing angles, walks nowhere.
+
+    Works from the observation alone (the joint angles and velocities it carries, times their
+    normalisation constants), so it runs on any copy of the env, e.g. inside :func:`evaluate`.
+    The feedforward is ``standing_torques()`` of ``env`` (a scratch env when not given).
+    """
+
+    def __init__(self, env: gym.Env | None = None, kp: float = 40.0, kd: float = 1.0):
+        base = env.unwrapped if env is not None else QuadrupedWalkEnv()
+        self.kp, self.kd = kp, kd
+        self.feedforward = base.standing_torques()
+        self.stand_angles = base.stand_angles.copy()
+        self.TORQUE_LIMIT = base.TORQUE_LIMIT  # stand_pd_action reads these four attributes
+        self.joint_angles = self.joint_velocities = np.zeros(len(JOINTS))
+
+    def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
+        obs = np.asarray(observation, dtype=float).reshape(-1)
+        self.joint_angles = obs[_ANGLES] * QuadrupedWalkEnv.JOINT_ANGLE_SCALE
+        self.joint_velocities = obs[_VELOCITIES] * QuadrupedWalkEnv.JOINT_VELOCITY_SCALE
+        return stand_pd_action(self, kp=self.kp, kd=self.kd, feedforward=self.feedforward), None
+
+
+class ZeroTorque:
+    """An agent that applies no torque at all: the robot collapses."""
+
+    def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
+        return np.zeros(len(JOINTS), dtype=np.float32), None
+
+
+# ----------------------------------------------------------------------------------------------
+# Recordings for the 3-D viewers, and the reward's breakdown
+# ----------------------------------------------------------------------------------------------
+
+
+def trajectory_of(run: dict, model):
+    """A :class:`~course_lib.viz.recording.Trajectory` of a :func:`simulate` run (with ``record_qpos=True``).
+
+    Row 0 is the state after the reset, row ``k + 1`` the state after step ``k``. Series:
+    ``obs/<name>`` for each of the 44 observations (:data:`OBSERVATION_NAMES`),
+    ``action/<joint>`` for the 8 normalised torques (:data:`ACTION_NAMES`), ``reward/<term>`` for
+    each of :data:`REWARD_TERMS` and ``reward/total``, ``torso/roll``, ``torso/pitch``,
+    ``torso/yaw`` (rad) and ``torso/x``, ``torso/y``, ``torso/z`` (m). What step ``k`` did (its
+    action, its reward) is stored on row ``k + 1``, with the state it led to; row 0 holds NaN
+    there. Path ``torso``: the torso's centre in the world frame, one point per row.
+    """
+    from ..viz.recording import Trajectory
+
+    if "qpos" not in run:
+        raise ValueError("the run has no qpos: record it with simulate(..., record_qpos=True) or use record_episode().")
+    obs = np.asarray(run["obs"], dtype=float)
+    if obs.ndim != 2 or obs.shape[1] != len(OBSERVATION_NAMES):
+        raise ValueError(f"expected {len(OBSERVATION_NAMES)} observations per step, got shape {obs.shape}.")
+
+    def after_step(values) -> np.ndarray:  # one row per step -> one row per state, NaN first
+        values = np.asarray(values, dtype=float)
+        return np.concatenate([np.full((1, *values.shape[1:]), np.nan), values])
+
+    series = {f"obs/{name}": obs[:, i] for i, name in enumerate(OBSERVATION_NAMES)}
+    actions = after_step(np.asarray(run["action"], dtype=float).reshape(-1, len(ACTION_NAMES)))
+    series.update({f"action/{name}": actions[:, i] for i, name in enumerate(ACTION_NAMES)})
+    steps = len(run["reward"])
+    series.update({f"reward/{term}": after_step(run.get(term, np.zeros(steps))) for term in REWARD_TERMS})
+    series["reward/total"] = after_step(run["reward"])
+    rpy = np.asarray(run["torso_rpy"], dtype=float)
+    series.update({f"torso/{name}": rpy[:, i] for i, name in enumerate(("roll", "pitch", "yaw"))})
+    xyz = np.asarray(run["torso_position"], dtype=float)
+    series.update({f"torso/{name}": xyz[:, i] for i, name in enumerate("xyz")})
+    trajectory = Trajectory(times=run["t"], qpos=run["qpos"], series=series)
+    trajectory.add_body_path(model, "torso")
+    return trajectory
+
+
+def record_episode(agent, env: gym.Env | None = None, seed: int | None = 0):
+    """One greedy episode, as :func:`simulate` records it and as a Trajectory for the viewers.
+
+    Returns ``(run, trajectory)``: the :func:`simulate` dict (with ``qpos``) and
+    :func:`trajectory_of` it, ready for ``show_3d(env.unwrapped.model, trajectory)`` and
+    ``log_episode(env.unwrapped.model, trajectory, path)``.
+    """
+    env = env or make_env()
+    run = simulate(agent, env=env, seed=seed, record_qpos=True)
+    return run, trajectory_of(run, env.unwrapped.model)
+
+
+def reward_breakdown(run: dict) -> dict[str, float]:
+    """Each reward term summed over the episode (:data:`REWARD_TERMS`, with their signs), and
+    ``return``, their sum. A run of zero steps gives zeros."""
+    totals = {term: float(np.sum(run.get(term, 0.0))) for term in REWARD_TERMS}
+    totals["return"] = float(np.sum(run["reward"]))
+    return totals
+
+
+def breakdown_table(runs: Mapping[str, dict]) -> str:
+    """A text table of :func:`reward_breakdown` for several runs ``{label: run}``, one column
+    each, with the episode's steps and how it ended."""
+    labels = list(runs)
+    rows = [("steps", [str(runs[k]["steps"]) for k in labels])]
+    rows += [("ended by", [str(runs[k].get("termination_reason") or "time limit") for k in labels])]
+    sums = {k: reward_breakdown(runs[k]) for k in labels}
+    rows += [(term, [f"{sums[k][term]:.3f}" for k in labels]) for term in (*REWARD_TERMS, "return")]
+    width = max(12, *(len(str(k)) for k in labels), *(len(c) for _, cells in rows for c in cells))
+    lines = [f"{'':<18}" + "".join(f"{str(k):>{width + 2}}" for k in labels)]
+    lines += [f"{name:<18}" + "".join(f"{c:>{width + 2}}" for c in cells) for name, cells in rows]
+    return "\n".join(lines)
+
+
+# ----------------------------------------------------------------------------------------------
+# Exploration noise
+# ----------------------------------------------------------------------------------------------
+
+
+def noise_summary(noise, sample_time: float = QuadrupedWalkEnv.SAMPLE_TIME) -> dict[str, float]:
+    """What an SB3 Ornstein-Uhlenbeck action noise does at the agent's sample time.
+
+    SB3 steps the noise as ``x += theta (mu - x) dt + sigma sqrt(dt) N(0, 1)``, once per agent
+    step. Returns ``theta`` (mean attraction, 1/s), ``sigma``, ``dt`` (the noise's own time
+    step), ``stationary_std`` (the spread it settles to, in normalised action units),
+    ``correlation_steps`` (agent steps for a deviation to decay by ``e``: ``1 / (theta dt)``)
+    and ``correlation_time_s`` (the same in seconds of the episode, ``sample_time`` per step).
+    """
+    theta, dt = float(noise._theta), float(noise._dt)
+    sigma = float(np.mean(noise._sigma))
+    steps = 1.0 / (theta * dt)
+    return {
+        "theta": theta,
+        "sigma": sigma,
+        "dt": dt,
+        "stationary_std": sigma * float(np.sqrt(dt / (1.0 - (1.0 - theta * dt) ** 2))),
+        "correlation_steps": steps,
+        "correlation_time_s": steps * sample_time,
+    }
+
+
+def noise_sample(noise, steps: int = QuadrupedWalkEnv.MAX_STEPS, seed: int = 0) -> np.ndarray:
+    """``(steps, n)`` successive draws of a copy of ``noise`` (the agent's own noise is left
+    alone), started from its mean, with NumPy's global generator seeded by ``seed`` and then
+    put back where it was."""
+    noise = copy.deepcopy(noise)
+    noise.reset()
+    state = np.random.get_state()
+    np.random.seed(seed)  # SB3's noises draw from NumPy's global generator
+    try:
+        return np.array([noise() for _ in range(steps)])
+    finally:
+        np.random.set_state(state)

@@ -56,11 +56,13 @@ class TrainingMonitor(BaseCallback):
         progress_bar: bool = True,
         max_episodes: int | None = None,
         verbose: int = 0,
+        max_total_steps: int | None = None,
     ):
         super().__init__(verbose)
         self.options, self.result, self.evaluator, self.eval_env = options, result, evaluator, eval_env
         self.checkpoint_dir = pathlib.Path(checkpoint_dir) if checkpoint_dir else None
         self.max_episodes = max_episodes or options.max_episodes
+        self.max_total_steps = max_total_steps  # steps in this run; stop at the first episode end past it
         self.show_progress = progress_bar
         self._bar = None
         self._checkpoint_due = False
@@ -73,6 +75,7 @@ class TrainingMonitor(BaseCallback):
 
     def _on_training_start(self) -> None:
         self._t0 = time.perf_counter()
+        self._steps_at_start = self.num_timesteps
         self._wall0 = self.result.wall_time_s
         if self.show_progress:
             from tqdm.auto import tqdm
@@ -109,8 +112,10 @@ class TrainingMonitor(BaseCallback):
         log.record("charts/episode_steps", r.episode_steps[-1])
         log.record("losses/actor", r.actor_losses[-1])
         log.record("losses/critic", r.critic_losses[-1])
+        steps_done = self.num_timesteps - self._steps_at_start
+        budget_used = self.max_total_steps is not None and steps_done >= self.max_total_steps
         ev = self.evaluator
-        if ev is not None and self.eval_env is not None and r.episodes % ev.evaluation_frequency == 0:
+        if ev is not None and self.eval_env is not None and (r.episodes % ev.evaluation_frequency == 0 or budget_used):
             seeds = None
             if ev.seed is not None:
                 seeds = [ev.seed + 1000 * len(r.evaluation_statistics) + i for i in range(ev.num_episodes)]
@@ -131,6 +136,8 @@ class TrainingMonitor(BaseCallback):
             r.stop_reason = f"{o.stop_training_criteria} {stop_value:.4g} >= {o.stop_training_value:.4g}"
         elif r.episodes >= self.max_episodes:
             r.stop_reason = f"reached {r.episodes} episodes"
+        elif budget_used:
+            r.stop_reason = f"used the step budget of {self.max_total_steps} steps ({steps_done} steps)"
         if self._bar is not None:
             post = {"reward": f"{r.episode_rewards[-1]:.3g}", "avg": f"{r.average_rewards[-1]:.3g}"}
             if r.evaluation_statistics:

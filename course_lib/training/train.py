@@ -124,23 +124,26 @@ def train(
             raise FileNotFoundError(f"Nothing to resume: no checkpoint in {checkpoint_dir}. Train without --resume first.")
         result = _load_checkpoint(agent, checkpoint_dir)
     max_episodes = options.max_episodes
+    step_budget = None
     if short_mode():
-        # a few hundred steps in all: episodes of at most SHORT_MODE_STEPS, one greedy episode at the end
+        # about SHORT_MODE_STEPS steps in all (episodes of at most that many), then one greedy episode
         limit = min(limit, env_limit or limit, SHORT_MODE_STEPS)
         agent.set_env(TimeLimit(base, max_episode_steps=limit))
-        max_episodes = min(max_episodes, result.episodes + max(1, SHORT_MODE_STEPS // limit))
-        options = dataclasses.replace(options, max_steps_per_episode=limit, max_episodes=max_episodes)
+        step_budget = SHORT_MODE_STEPS
+        options = dataclasses.replace(options, max_steps_per_episode=limit)
         if evaluator is not None:
-            evaluator = dataclasses.replace(evaluator, evaluation_frequency=max_episodes, num_episodes=1)
+            evaluator = dataclasses.replace(evaluator, evaluation_frequency=10**9, num_episodes=1)
     remaining = max_episodes - result.episodes
     if remaining <= 0 or result.stop_reason.startswith(options.stop_training_criteria + " "):
         return result
     result.stop_reason = ""
     if evaluator is not None and eval_env is None:
         eval_env = _make_eval_env(base)
-    monitor = TrainingMonitor(options, result, evaluator, eval_env, checkpoint_dir, progress_bar, max_episodes)
+    monitor = TrainingMonitor(
+        options, result, evaluator, eval_env, checkpoint_dir, progress_bar, max_episodes, max_total_steps=step_budget
+    )
     agent.learn(
-        total_timesteps=remaining * limit,
+        total_timesteps=remaining * limit if step_budget is None else step_budget + limit,  # the last episode may finish
         callback=[monitor, *callbacks],
         reset_num_timesteps=not resume,
         log_interval=None,

@@ -1,0 +1,369 @@
+"""Population evaluation for the evolution-strategy trainer, in-process or in parallel.
+
+Every backend has one interface::
+
+    with make_evaluator("processes", env_fn, actor, max_steps, num_workers=2) as ev:
+        results = ev.evaluate(param_vectors, seeds)   # one (returns, Transitions) per vector
+
+``param_vectors[i]`` is a flat parameter vector of the actor (the order of
+``torch.nn.utils.parameters_to_vector(actor.parameters())``) and ``seeds[i]`` the reset seeds of
+its greedy episodes, one per episode. An episode depends only on its parameters and its seed,
+never on which worker runs it, so every backend returns identical results.
+
+Backends
+--------
+``"none"``       in this process (its own env and actor copy; the agent's actor is untouched).
+``"processes"``  a :mod:`multiprocessing` pool (``spawn`` or ``forkserver`` context); each worker
+                 builds its env and its actor copy once, then receives parameter vectors as numpy.
+``"ray"``        Ray actors (optional dependency, imported only when chosen).
+
+Workers run torch with one thread: the course's networks are small, and processes that each
+start several threads only fight over the cores.
+"""
+
+from __future__ import annotations
+
+import copy
+import io
+import os
+import pickle
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import Any, NamedTuple
+
+import gymnasium as gym
+import numpy as np
+import torch as th
+from torch.nn.utils import vector_to_parameters
+
+__all__ = [
+    "BACKENDS",
+    "EnvMaker",
+    "Transitions",
+    "PolicyRunner",
+    "InProcessEvaluator",
+    "ProcessEvaluator",
+    "RayEvaluator",
+    "make_env_fn",
+    "make_evaluator",
+    "actor_copy",
+]
+
+BACKENDS = ("none", "processes", "ray")
+
+
+# ----------------------------------------------------------------------------- environments
+@dataclass(frozen=True)
+class EnvMaker:
+    """A picklable zero-argument env factory: ``gym.make(env_id, **kwargs)``.
+
+    Importing this module imports :mod:`course_lib`, which registers the course's env ids, so
+    ``"course_lib/..."`` ids work in fresh worker processes too.
+    """
+
+    env_id: str
+    kwargs: dict = field(default_factory=dict)
+
+    def __call__(self) -> gym.Env:
+        return gym.make(self.env_id, **self.kwargs)
+
+
+def make_env_fn(env_fn: str | Callable[[], gym.Env], env_kwargs: dict | None = None) -> Callable[[], gym.Env]:
+    """A zero-argument env factory from a gym env id (and its kwargs) or a callable."""
+    if isinstance(env_fn, str):
+        return EnvMaker(env_fn, dict(env_kwargs or {}))
+    if isinstance(env_fn, gym.Env):
+        raise TypeError(
+            "Pass a zero-argument callable that makes the env (or its gym id), not an env instance: "
+            "each evaluation worker builds its own env."
+        )
+    if not callable(env_fn):
+        raise TypeError(f"env_fn must be a gym env id or a zero-argument callable, got {type(env_fn).__name__}.")
+    if env_kwargs:
+        raise ValueError("env_kwargs go with an env id; bind them into your callable instead (functools.partial).")
+    return env_fn
+
+
+def _check_picklable(obj, what: str, backend: str) -> bytes:
+    try:
+        return pickle.dumps(obj)
+    except Exception as exc:  # lambdas, local functions, open handles...
+        raise ValueError(
+            f"The {backend!r} backend sends the {what} to its workers, but it cannot be pickled ({exc}). "
+            "Pass a gym env id string (with env_kwargs), functools.partial(gym.make, 'Id-v0', ...), or a "
+            "function defined at module level; or use parallel_backend='none'."
+        ) from exc
+
+
+# ----------------------------------------------------------------------------- episodes
+class Transitions(NamedTuple):
+    """The transitions of one individual's episodes, stacked over steps (T of them).
+
+    ``actions`` are in env units, as the env received them (the trainer rescales them to the
+    policy's [-1, 1] scale for the replay buffer, as SB3 does). ``truncated`` is true on the last
+    step of an episode cut by a time limit (the env's or ``max_steps``) without terminating.
+    """
+
+    observations: np.ndarray  # (T, *obs_shape)
+    actions: np.ndarray  # (T, *action_shape)
+    rewards: np.ndarray  # (T,)
+    next_observations: np.ndarray  # (T, *obs_shape)
+    terminated: np.ndarray  # (T,) bool
+    truncated: np.ndarray  # (T,) bool
+
+    @property
+    def steps(self) -> int:
+        return int(self.rewards.shape[0])
+
+
+def actor_copy(actor: th.nn.Module) -> th.nn.Module:
+    """A CPU copy of an SB3 actor for evaluation, without its optimiser.
+
+    The optimiser carries the course's gradient-threshold hooks (local functions that cannot be
+    pickled) and is not needed to act.
+    """
+    optimizer = actor.__dict__.pop("optimizer", None)
+    try:
+        clone = copy.deepcopy(actor)
+    finally:
+        if optimizer is not None:
+            actor.optimizer = optimizer
+    clone = clone.to("cpu")
+    clone.set_training_mode(False)
+    for p in clone.parameters():
+        p.requires_grad_(False)
+    return clone
+
+
+def _actor_bytes(actor: th.nn.Module) -> bytes:
+    buf = io.BytesIO()
+    th.save(actor, buf)
+    return buf.getvalue()
+
+
+def _actor_from_bytes(blob: bytes) -> th.nn.Module:
+    return th.load(io.BytesIO(blob), weights_only=False)
+
+
+class PolicyRunner:
+    """One env and one actor copy: runs greedy episodes of given parameter vectors."""
+
+    def __init__(self, env_fn: Callable[[], gym.Env], actor: th.nn.Module, max_steps: int):
+        self.env = env_fn()
+        self.actor = actor
+        self.max_steps = int(max_steps)
+
+    @th.no_grad()
+    def run(self, params: np.ndarray, seeds: Sequence[int]) -> tuple[list[float], Transitions]:
+        vector_to_parameters(th.as_tensor(np.asarray(params), dtype=th.float32), self.actor.parameters())
+        obs_l, act_l, rew_l, next_l, term_l, trunc_l, returns = [], [], [], [], [], [], []
+        for seed in seeds:
+            obs, _ = self.env.reset(seed=int(seed))
+            total = 0.0
+            for t in range(self.max_steps):
+                # BasePolicy.predict: the same path (and numbers) as agent.predict(obs, deterministic=True)
+                action, _ = self.actor.predict(obs, deterministic=True)
+                next_obs, reward, terminated, truncated, _ = self.env.step(action)
+                truncated = bool(truncated or t == self.max_steps - 1) and not terminated
+                obs_l.append(np.array(obs))
+                act_l.append(np.array(action))
+                rew_l.append(float(reward))
+                next_l.append(np.array(next_obs))
+                term_l.append(bool(terminated))
+                trunc_l.append(truncated)
+                total += float(reward)
+                obs = next_obs
+                if terminated or truncated:
+                    break
+            returns.append(total)
+        obs_shape = self.env.observation_space.shape
+        act_shape = self.env.action_space.shape
+        transitions = Transitions(
+            np.asarray(obs_l, dtype=np.float32).reshape(-1, *obs_shape),
+            np.asarray(act_l, dtype=np.float32).reshape(-1, *act_shape),
+            np.asarray(rew_l, dtype=np.float64),
+            np.asarray(next_l, dtype=np.float32).reshape(-1, *obs_shape),
+            np.asarray(term_l, dtype=bool),
+            np.asarray(trunc_l, dtype=bool),
+        )
+        return returns, transitions
+
+    def close(self):
+        self.env.close()
+
+
+class _OneThread:
+    """Run torch with one thread inside the block (what the workers use), then restore."""
+
+    def __enter__(self):
+        self._n = th.get_num_threads()
+        th.set_num_threads(1)
+
+    def __exit__(self, *exc):
+        th.set_num_threads(self._n)
+
+
+# ----------------------------------------------------------------------------- backends
+class _Evaluator:
+    backend = "?"
+
+    def evaluate(self, param_vectors, seeds) -> list[tuple[list[float], Transitions]]:
+        raise NotImplementedError
+
+    def close(self) -> None:
+        pass
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+    @staticmethod
+    def _tasks(param_vectors, seeds) -> list[tuple[np.ndarray, list[int]]]:
+        param_vectors = np.asarray(param_vectors, dtype=np.float32)
+        if param_vectors.ndim != 2:
+            raise ValueError(f"param_vectors must be 2-D (individuals, parameters), got shape {param_vectors.shape}.")
+        if len(seeds) != len(param_vectors):
+            raise ValueError(f"{len(param_vectors)} parameter vectors but {len(seeds)} seed lists.")
+        return [(p, [int(s) for s in np.atleast_1d(sd)]) for p, sd in zip(param_vectors, seeds, strict=True)]
+
+
+class InProcessEvaluator(_Evaluator):
+    """Backend ``"none"``: evaluates one individual after the other in this process."""
+
+    backend = "none"
+
+    def __init__(self, env_fn, actor, max_steps: int):
+        self.runner = PolicyRunner(env_fn, actor_copy(actor), max_steps)
+
+    def evaluate(self, param_vectors, seeds):
+        with _OneThread():
+            return [self.runner.run(p, s) for p, s in self._tasks(param_vectors, seeds)]
+
+    def close(self):
+        self.runner.close()
+
+
+_WORKER: PolicyRunner | None = None
+
+
+def _init_worker(env_fn, actor_blob: bytes, max_steps: int) -> None:
+    global _WORKER
+    th.set_num_threads(1)
+    _WORKER = PolicyRunner(env_fn, _actor_from_bytes(actor_blob), max_steps)
+
+
+def _run_task(task):
+    params, seeds = task
+    return _WORKER.run(params, seeds)
+
+
+class ProcessEvaluator(_Evaluator):
+    """Backend ``"processes"``: a pool of ``num_workers`` processes (``spawn`` or ``forkserver``).
+
+    Fork is not offered: a forked child inherits torch's thread pools and locks mid-state.
+    Workers start once (importing torch takes seconds) and are reused every generation.
+    """
+
+    backend = "processes"
+
+    def __init__(self, env_fn, actor, max_steps: int, num_workers: int = 2, context: str = "spawn"):
+        import multiprocessing as mp
+
+        if context not in ("spawn", "forkserver"):
+            raise ValueError(f"context must be 'spawn' or 'forkserver', got {context!r}.")
+        _check_picklable(env_fn, "env factory", self.backend)
+        blob = _actor_bytes(actor_copy(actor))
+        self.num_workers = int(num_workers)
+        self._pool = mp.get_context(context).Pool(self.num_workers, initializer=_init_worker, initargs=(env_fn, blob, max_steps))
+
+    def evaluate(self, param_vectors, seeds):
+        # map keeps the order of the tasks; chunks of one balance uneven episode lengths
+        return self._pool.map(_run_task, self._tasks(param_vectors, seeds), chunksize=1)
+
+    def close(self):
+        if self._pool is not None:
+            self._pool.close()
+            self._pool.join()
+            self._pool = None
+
+
+def _import_ray():
+    try:
+        import ray
+    except ImportError:
+        raise ImportError(
+            "parallel_backend='ray' needs Ray, an optional dependency: pip install 'ray' "
+            "(or use parallel_backend='processes', which needs nothing extra)."
+        ) from None
+    return ray
+
+
+class _RayRunner:
+    """The Ray actor class body (wrapped with ``ray.remote`` on first use)."""
+
+    def __init__(self, env_fn, actor_blob: bytes, max_steps: int):
+        th.set_num_threads(1)
+        self.runner = PolicyRunner(env_fn, _actor_from_bytes(actor_blob), max_steps)
+
+    def run(self, params, seeds):
+        return self.runner.run(params, seeds)
+
+
+class RayEvaluator(_Evaluator):
+    """Backend ``"ray"``: ``num_workers`` Ray actors, each with its env and actor copy.
+
+    Starts a local Ray runtime with ``num_cpus=num_workers`` unless one is running already, and
+    shuts down only a runtime it started itself.
+    """
+
+    backend = "ray"
+
+    def __init__(self, env_fn, actor, max_steps: int, num_workers: int = 2):
+        ray = _import_ray()
+        _check_picklable(env_fn, "env factory", self.backend)
+        self._ray = ray
+        self._started = not ray.is_initialized()
+        ray.init(num_cpus=int(num_workers), include_dashboard=False, ignore_reinit_error=True, log_to_driver=False)
+        blob = ray.put(_actor_bytes(actor_copy(actor)))
+        remote = ray.remote(num_cpus=1)(_RayRunner)
+        self._workers = [remote.remote(env_fn, blob, max_steps) for _ in range(int(num_workers))]
+
+    def evaluate(self, param_vectors, seeds):
+        tasks = self._tasks(param_vectors, seeds)
+        futures = [self._workers[i % len(self._workers)].run.remote(p, s) for i, (p, s) in enumerate(tasks)]
+        return self._ray.get(futures)
+
+    def close(self):
+        ray = self._ray
+        for w in getattr(self, "_workers", []):
+            ray.kill(w)
+        self._workers = []
+        if self._started and ray.is_initialized():
+            ray.shutdown()
+
+
+def default_num_workers(n_tasks: int) -> int:
+    return max(1, min(os.cpu_count() or 1, int(n_tasks)))
+
+
+def make_evaluator(
+    backend: str,
+    env_fn: Callable[[], gym.Env],
+    actor: th.nn.Module,
+    max_steps: int,
+    num_workers: int | None = None,
+    context: str = "spawn",
+    n_tasks: int | None = None,
+) -> Any:
+    """The evaluator of ``backend`` (see the module docstring); close it (or use ``with``) when done."""
+    backend = backend.lower()
+    if backend == "none":
+        return InProcessEvaluator(env_fn, actor, max_steps)
+    workers = num_workers or default_num_workers(n_tasks or os.cpu_count() or 1)
+    if backend == "processes":
+        return ProcessEvaluator(env_fn, actor, max_steps, workers, context)
+    if backend == "ray":
+        return RayEvaluator(env_fn, actor, max_steps, workers)
+    raise ValueError(f"Unknown parallel backend {backend!r}; choose one of {BACKENDS}.")
