@@ -13,6 +13,7 @@ ENV_SPECS: dict[str, tuple[str, int]] = {
     "course_lib/WaterTank-v0": ("course_lib.envs.water_tank:WaterTankEnv", 100),
     "course_lib/KinovaBallBalance-v0": ("course_lib.envs.kinova_ball_balance:KinovaBallBalanceEnv", 1000),
     "course_lib/QuadrupedWalk-v0": ("course_lib.envs.quadruped:QuadrupedWalkEnv", 400),
+    "course_lib/BipedWalk-v0": ("course_lib.envs.biped:BipedWalkEnv", 400),
 }
 
 

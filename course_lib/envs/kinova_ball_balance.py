@@ -8,7 +8,7 @@ import mujoco
 import numpy as np
 from gymnasium import spaces
 
-from .mujoco_base import MujocoLessonEnv
+from .mujoco_base import MujocoLessonEnv, rpy_from_matrix
 
 __all__ = ["KinovaBallBalanceEnv", "BallParameters", "hollow_sphere_inertia"]
 
@@ -220,11 +220,7 @@ class KinovaBallBalanceEnv(MujocoLessonEnv):
 
     def plate_angles(self) -> np.ndarray:
         """Roll, pitch, yaw (rad) of the plate relative to its level nominal orientation."""
-        r = self._nominal_plate_rot.T @ self.data.xmat[self._plate].reshape(3, 3)
-        roll = math.atan2(r[2, 1], r[2, 2])
-        pitch = math.asin(max(-1.0, min(1.0, -r[2, 0])))
-        yaw = math.atan2(r[1, 0], r[0, 0])
-        return np.array([roll, pitch, yaw])
+        return rpy_from_matrix(self._nominal_plate_rot.T @ self.data.xmat[self._plate].reshape(3, 3))
 
     def _plate_quaternion_and_rate(self) -> tuple[np.ndarray, np.ndarray]:
         q = self.data.xquat[self._plate].copy()

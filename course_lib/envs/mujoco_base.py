@@ -3,6 +3,7 @@ several physics steps, the previous action, warnings checks and headless renderi
 
 from __future__ import annotations
 
+import math
 import pathlib
 
 import gymnasium as gym
@@ -11,7 +12,7 @@ import numpy as np
 
 from ._checks import check_action
 
-__all__ = ["MODELS_DIR", "model_path", "MujocoLessonEnv"]
+__all__ = ["MODELS_DIR", "model_path", "rpy_from_matrix", "MujocoLessonEnv"]
 
 #: The repository's ``models/`` folder (one folder per robot, MuJoCo Menagerie layout).
 MODELS_DIR = pathlib.Path(__file__).resolve().parent.parent.parent / "models"
@@ -23,6 +24,14 @@ def model_path(relative: str) -> pathlib.Path:
     if not path.is_file():
         raise FileNotFoundError(f"Model file {path} is missing; the course's models/ folder must sit beside course_lib/.")
     return path
+
+
+def rpy_from_matrix(r: np.ndarray) -> np.ndarray:
+    """Roll, pitch, yaw (rad): z-y-x Euler angles of a rotation matrix."""
+    roll = math.atan2(r[2, 1], r[2, 2])
+    pitch = math.asin(max(-1.0, min(1.0, -r[2, 0])))
+    yaw = math.atan2(r[1, 0], r[0, 0])
+    return np.array([roll, pitch, yaw])
 
 
 class MujocoLessonEnv(gym.Env):

@@ -8,7 +8,7 @@ import mujoco
 import numpy as np
 from gymnasium import spaces
 
-from .mujoco_base import MujocoLessonEnv
+from .legged import LeggedRobotEnv
 
 __all__ = ["QuadrupedWalkEnv", "LEGS", "JOINTS", "TERMINATION_RULES", "stand_pd_action"]
 
@@ -35,7 +35,7 @@ TERMINATION_RULES = (
 )
 
 
-class QuadrupedWalkEnv(MujocoLessonEnv):
+class QuadrupedWalkEnv(LeggedRobotEnv):
     """Make a quadruped walk forward (+x) in a straight line with little torque.
 
     The robot (``models/quadruped/``): a 0.6 x 0.3 x 0.1 m torso of 6 kg and four legs, each a
@@ -207,55 +207,6 @@ class QuadrupedWalkEnv(MujocoLessonEnv):
     # ------------------------------------------------------------------ the robot's state
     def _reset_to_key(self) -> None:
         mujoco.mj_resetDataKeyframe(self.model, self.data, self._key)
-
-    @property
-    def torso_position(self) -> np.ndarray:
-        """Torso centre of mass (x, y, z) in the world, m."""
-        return self.data.xipos[self._torso].copy()
-
-    @property
-    def torso_height(self) -> float:
-        return float(self.data.xipos[self._torso][2])
-
-    @property
-    def torso_quaternion(self) -> np.ndarray:
-        """Torso orientation (w, x, y, z) in the world frame."""
-        return self.data.xquat[self._torso].copy()
-
-    @property
-    def torso_orientation_rpy(self) -> np.ndarray:
-        """Roll, pitch, yaw (rad): z-y-x Euler angles of the torso (pitch > 0: nose down)."""
-        r = self.data.xmat[self._torso].reshape(3, 3)
-        roll = math.atan2(r[2, 1], r[2, 2])
-        pitch = math.asin(max(-1.0, min(1.0, -r[2, 0])))
-        yaw = math.atan2(r[1, 0], r[0, 0])
-        return np.array([roll, pitch, yaw])
-
-    @property
-    def torso_linear_velocity(self) -> np.ndarray:
-        """Velocity of the torso's centre of mass (x, y, z) in the world frame, m/s."""
-        vel6 = np.zeros(6)
-        mujoco.mj_objectVelocity(self.model, self.data, mujoco.mjtObj.mjOBJ_BODY, self._torso, vel6, 0)
-        return vel6[3:].copy()
-
-    @property
-    def torso_angular_velocity(self) -> np.ndarray:
-        """Roll, pitch and yaw rates: angular velocity about the torso's own x, y, z axes, rad/s."""
-        return self.data.qvel[self._root_qvel + 3 : self._root_qvel + 6].copy()
-
-    @property
-    def joint_angles(self) -> np.ndarray:
-        """Hip and knee angles (rad) in ``JOINTS`` order."""
-        return self.data.qpos[self._qpos].copy()
-
-    @property
-    def joint_velocities(self) -> np.ndarray:
-        return self.data.qvel[self._qvel].copy()
-
-    @property
-    def previous_action(self) -> np.ndarray:
-        """The normalised torques of the last step (zeros after a reset)."""
-        return self._previous_action.copy()
 
     @property
     def foot_forces(self) -> np.ndarray:

@@ -1,0 +1,359 @@
+"""A small biped learning to walk straight ahead (MuJoCo), after MATLAB's ES-TD3 walking biped."""
+
+from __future__ import annotations
+
+import math
+
+import mujoco
+import numpy as np
+from gymnasium import spaces
+
+from .legged import LeggedRobotEnv
+from .quadruped import stand_pd_action
+
+__all__ = ["BipedWalkEnv", "LEGS", "JOINTS", "TERMINATION_RULES", "leg_angles", "stand_pd_action"]
+
+# Model element names (models/biped/biped.xml, included by scene.xml)
+LEGS = ("left", "right")
+JOINTS = tuple(f"{leg}_{part}" for leg in LEGS for part in ("ankle", "knee", "hip"))  # the original's order; the actuator names
+FOOT_GEOMS = tuple(f"{leg}_foot" for leg in LEGS)
+TORSO_BODY = "torso"
+ROOT_JOINT = "root"
+FLOOR_GEOM = "floor"
+STAND_KEY = "stand"
+TRACK_CAMERA = "track"
+
+#: Termination rules, in the order ``info["termination_reason"]`` reports the first that holds.
+TERMINATION_RULES = (
+    "fallen",
+    "lateral_out_of_bounds",
+    "roll_out_of_bounds",
+    "pitch_out_of_bounds",
+    "yaw_out_of_bounds",
+)
+
+# the eight corners of a box of half-sizes (1, 1, 1), to find a foot's lowest point
+_BOX_CORNERS = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], dtype=float)
+
+
+def leg_angles(foot_forward: float, hip_height: float, thigh: float = 0.1, shank: float = 0.1) -> tuple[float, float, float]:
+    """Ankle, knee and hip angles (rad) that put the ankle ``foot_forward`` m ahead of the hip and
+    ``hip_height`` m below it, knee forward, foot flat (the original's ``walkerInvKin`` in 2-D).
+
+    Angles as in the model: 0 is a straight leg pointing down, positive swings the part below the
+    joint backwards. The knee bends by the law of cosines, the hip leans the thigh forward of the
+    hip-ankle line, and the ankle is ``-(hip + knee)``: the foot stays parallel to the torso.
+    """
+    reach = math.hypot(foot_forward, hip_height)
+    if not (abs(thigh - shank) < reach <= 0.99 * (thigh + shank)):  # the original never straightens a leg fully
+        raise ValueError(
+            f"a foot {foot_forward} m ahead and {hip_height} m below the hip is out of the leg's reach "
+            f"({abs(thigh - shank)} m < distance <= {0.99 * (thigh + shank):.4f} m)."
+        )
+    knee = math.acos((reach**2 - thigh**2 - shank**2) / (2.0 * thigh * shank))
+    line = math.atan2(-foot_forward, hip_height)  # angle of the hip-ankle line, positive when the foot is behind
+    hip = line - math.atan2(shank * math.sin(knee), thigh + shank * math.cos(knee))
+    return -(hip + knee), knee, hip
+
+
+class BipedWalkEnv(LeggedRobotEnv):
+    """Make a small biped walk forward (+x) in a straight line with little torque.
+
+    The robot (``models/biped/``): a 5 x 8 x 8 cm torso (x, y, z) of 1.5 kg on two legs, each a
+    thigh and a shank of 0.10 m and a flat 5 x 4 x 1 cm foot, with a hip, a knee and an ankle
+    joint pitching about the lateral axis; 2.0 kg in all. The torso is free in 3-D. 0 rad is a
+    straight leg pointing down with the foot flat; a positive angle swings the part below the
+    joint backwards. The dimensions are the original's; its masses are not (it weighs about
+    0.24 kg, for which 3 N m is some 60 times the holding torque: see the model's README). The
+    agent acts every ``Ts = 0.025`` s (5 physics steps of 5 ms) for at most ``Tf = 10`` s,
+    400 steps: the env truncates itself at 400.
+
+    In the standing pose (the original's reset: each ankle ``HIP_HEIGHT = 0.18`` m straight
+    below its hip, knees forward, feet flat; ankle -0.4510, knee 0.9021, hip -0.4510 rad) the
+    torso's centre of mass is ``0.01 + 0.18 + 0.02 = 0.21`` m above the floor: that is
+    ``DESIRED_HEIGHT``. The robot has the original's size, so its fallen height (0.1 m) is kept.
+
+    Axes: MuJoCo's world is z-up (x forward, y to the left), as the original's: "lateral" is y,
+    "vertical" is z.
+
+    **Observation** (``Box(29,)``, float32), in the original's order, each entry divided by the
+    constant given so that it stays within about [-1, 1] (under random torques the largest seen
+    is 1.5, the pitch rate of a falling robot; 99 % of the entries stay within 1.05):
+
+    ======  =====================================================  =====  =============================
+    index   quantity                                               unit   normalised by
+    ======  =====================================================  =====  =============================
+    0       torso lateral position y, torso centre of mass         m      ``LATERAL_SCALE`` (1 m)
+    1       torso vertical position z, torso centre of mass        m      ``DESIRED_HEIGHT`` (0.21 m)
+    2-4     torso velocity x (forward), y (lateral), z (vertical), m/s    ``LINEAR_VELOCITY_SCALE``
+            world frame
+    5-7     yaw, pitch, roll of the torso (z-y-x Euler angles)     rad    ``ANGLE_SCALE`` (0.7854 rad,
+                                                                          the termination limit)
+    8-10    yaw, pitch, roll rates: angular velocity about the     rad/s  ``ANGULAR_VELOCITY_SCALE``
+            torso's own z, y, x axes
+    11-16   joint angles in ``JOINTS`` order: left ankle, knee,    rad    ``JOINT_ANGLE_SCALE`` (pi)
+            hip, then right ankle, knee, hip
+    17-22   joint velocities, same order                           rad/s  ``JOINT_VELOCITY_SCALE``
+    23-28   the previous action (normalised torques), same order   -      1
+    ======  =====================================================  =====  =============================
+
+    At the exact standing pose the entries are 0 except the height (1.0), the joint angles
+    (ankles and hips -0.1436, knees 0.2871) and, after a randomised reset, the velocities drawn.
+    Angles and rates come from the state at the end of the step.
+
+    **Action** (``Box(6,)`` in ``[-1, 1]``): normalised joint torques in ``JOINTS`` order (left
+    ankle, left knee, left hip, right ankle, ...), times ``TORQUE_LIMIT = 3`` N m. Actions
+    outside ``[-1, 1]``, of the wrong shape or not finite raise ``ValueError``.
+
+    **Reward** ``r = v_x - 3 y^2 - 50 z_hat^2 + 25 Ts/Tf - 0.02 sum_i u_i(t-1)^2``; each term
+    is in ``info`` with its sign, and the terms sum to the reward:
+
+    * ``forward_velocity``: ``v_x``, the torso's forward velocity averaged over the step
+      (distance its centre of mass moved along x / Ts, m/s: shaking the torso earns nothing);
+    * ``lateral_penalty``: ``-3 y^2``, ``y`` (m) the torso's distance from the line it walks on;
+    * ``height_penalty``: ``-50 z_hat^2``, ``z_hat = (z - DESIRED_HEIGHT) / DESIRED_HEIGHT``
+      (``height_error()``), the torso's height error as a fraction of its standing height
+      (observation 1 minus 1);
+    * ``alive_bonus``: ``25 Ts/Tf = 0.0625`` per step, 25 for a full episode;
+    * ``control_penalty``: ``-0.02 sum u^2`` over the 6 normalised torques of the step just
+      taken, the "previous action" ``u(t-1)`` of the observation that comes with the reward.
+
+    **Termination** (the original's rules; ``info["termination_reason"]`` names the first that
+    holds, in this order, or is ``None``; ``termination_checks()`` gives all of them):
+
+    * ``fallen``: torso centre of mass below ``FALLEN_HEIGHT = 0.1`` m;
+    * ``lateral_out_of_bounds``: torso more than ``LATERAL_LIMIT = 1`` m to either side, ``|y| > 1``;
+    * ``roll_out_of_bounds``, ``pitch_out_of_bounds``, ``yaw_out_of_bounds``: ``|roll|``,
+      ``|pitch|`` or ``|yaw|`` above ``ANGLE_LIMIT = 0.7854`` rad (pitch > 0: leaning forward).
+
+    Truncation after 400 steps (10 s).
+
+    **Reset**, as the original's ``walkerResetFcn``: with probability 1/2 the robot starts in the
+    standing pose at rest; otherwise its left foot starts ``foot_offset`` ahead of its hip, drawn
+    uniform in ``+/- MAX_FOOT_OFFSET = 0.05`` m, and its right foot as far behind (a split stance,
+    each ankle still 0.18 m below its hip, knees forward, feet flat: ``leg_angles``), and in half
+    of those episodes the robot starts moving at ``v_x`` uniform in ``+/- MAX_SPEED_X = 0.05`` m/s
+    and ``v_y`` in ``+/- MAX_SPEED_Y = 0.025`` m/s (joints at rest). The original also draws
+    lateral foot offsets (up to 2.5 cm), which legs that only pitch cannot take: they are not
+    drawn here. Draws come from ``self.np_random``. The torso starts level, above the origin, at
+    the height at which the soles rest on the floor (nothing penetrates); ``stand_angles`` holds
+    the joint angles it starts in. ``options``: ``foot_offset`` (m) and ``torso_velocity``
+    (``(v_x, v_y)``, m/s) replace the draws.
+
+    **Torque authority**: standing takes 0.38 N m at each knee and under 0.35 N m elsewhere
+    (measured, split stances included), an eighth of the 3 N m limit. With zero torques the
+    knees fold and the torso tips backwards: ``pitch_out_of_bounds`` after 0.43-0.53 s (the torso
+    is below 0.1 m by 0.6 s). ``stand_pd_action(env, kp=10, kd=0.05)`` holds the episode's
+    standing pose (``stand_angles``) for the whole episode from every random reset tried (50 of
+    50, peak 0.55 N m, the torso 2 mm low, return about 23).
+
+    **Arguments**: ``render_mode="rgb_array"`` (headless rendering needs ``MUJOCO_GL=egl`` on
+    machines without a display), ``width``, ``height``, ``camera`` (default: the model's
+    ``track`` camera, which follows the torso from the side).
+    """
+
+    MODEL_FILE = "biped/scene.xml"
+    SAMPLE_TIME = 0.025  # s, agent step Ts
+    FINAL_TIME = 10.0  # s, episode length Tf
+    MAX_STEPS = 400  # Tf / Ts
+    TORQUE_LIMIT = 3.0  # N m at |action| = 1
+    THIGH_LENGTH = SHANK_LENGTH = 0.10  # m, the original's leg segments
+    HIP_HEIGHT = 0.18  # m, ankle below hip at reset (the original's h)
+    DESIRED_HEIGHT = 0.21  # m, torso centre of mass in the standing pose
+    FALLEN_HEIGHT = 0.10  # m, the original's
+    LATERAL_LIMIT = 1.0  # m
+    ANGLE_LIMIT = 0.7854  # rad, for roll, pitch and yaw
+    LATERAL_WEIGHT, HEIGHT_WEIGHT, CONTROL_WEIGHT = 3.0, 50.0, 0.02
+    # reset draws, the original's walkerResetFcn
+    RANDOM_START_PROBABILITY = 0.5  # else the standing pose at rest
+    MOVING_START_PROBABILITY = 0.5  # of the random starts
+    MAX_FOOT_OFFSET = 0.05  # m
+    MAX_SPEED_X, MAX_SPEED_Y = 0.05, 0.025  # m/s
+    # observation normalisation (see the table)
+    LATERAL_SCALE = 1.0  # m
+    LINEAR_VELOCITY_SCALE = 1.0  # m/s
+    ANGLE_SCALE = ANGLE_LIMIT  # rad
+    ANGULAR_VELOCITY_SCALE = 10.0  # rad/s
+    JOINT_ANGLE_SCALE = math.pi  # rad
+    JOINT_VELOCITY_SCALE = 15.0  # rad/s, TORQUE_LIMIT / joint damping: the fastest a torque drives a free joint
+
+    # Torso and joint readings shared with the quadruped (they read self._torso, self._root_qvel,
+    # self._qpos, self._qvel, self._previous_action): generic, not the quadruped's own.
+
+    def __init__(
+        self, render_mode: str | None = None, width: int = 640, height: int = 480, camera: str | int | None = TRACK_CAMERA
+    ):
+        super().__init__(render_mode=render_mode, width=width, height=height, camera=camera)
+        m = self.model
+        name = lambda kind, n: mujoco.mj_name2id(m, kind, n)  # noqa: E731
+        self._torso = name(mujoco.mjtObj.mjOBJ_BODY, TORSO_BODY)
+        root = name(mujoco.mjtObj.mjOBJ_JOINT, ROOT_JOINT)
+        joints = [name(mujoco.mjtObj.mjOBJ_JOINT, j) for j in JOINTS]
+        self._actuators = np.array([name(mujoco.mjtObj.mjOBJ_ACTUATOR, a) for a in JOINTS])
+        self._feet = np.array([name(mujoco.mjtObj.mjOBJ_GEOM, g) for g in FOOT_GEOMS])
+        self._floor = name(mujoco.mjtObj.mjOBJ_GEOM, FLOOR_GEOM)
+        self._key = name(mujoco.mjtObj.mjOBJ_KEY, STAND_KEY)
+        if min(self._torso, root, *joints, *self._actuators, *self._feet, self._floor, self._key) < 0:
+            raise ValueError(
+                f"{self.MODEL_FILE} lacks an element the env needs (torso, root, joints, actuators, feet, floor, key)."
+            )
+        self._root_qpos, self._root_qvel = int(m.jnt_qposadr[root]), int(m.jnt_dofadr[root])
+        self._qpos = np.array([m.jnt_qposadr[j] for j in joints])
+        self._qvel = np.array([m.jnt_dofadr[j] for j in joints])
+        self.joint_ranges = m.jnt_range[joints].copy()
+        self.total_mass = float(mujoco.mj_getTotalmass(m))
+        self.alive_bonus = 25.0 * self.SAMPLE_TIME / self.FINAL_TIME
+        self.stand_angles = self.stance_angles(0.0)  # this episode's standing pose, set by reset
+        self.action_space = spaces.Box(-1.0, 1.0, shape=(6,), dtype=np.float32)
+        self.observation_space = spaces.Box(*self._observation_bounds(), dtype=np.float32)
+        self._previous_action = np.zeros(6)
+        self._steps = 0
+        mujoco.mj_resetDataKeyframe(m, self.data, self._key)
+        mujoco.mj_forward(m, self.data)
+
+    @classmethod
+    def _observation_bounds(cls) -> tuple[np.ndarray, np.ndarray]:
+        """Bounds that hold by construction: Euler angles (yaw, roll within pi, pitch within pi/2), actions."""
+        inf = np.inf
+        angles = np.array([math.pi, math.pi / 2, math.pi]) / cls.ANGLE_SCALE
+        high = np.concatenate([[inf] * 5, angles, [inf] * 15, [1.0] * 6])
+        return (-high).astype(np.float32), high.astype(np.float32)
+
+    # ------------------------------------------------------------------ the robot's state
+    def stance_angles(self, foot_offset: float) -> np.ndarray:
+        """Joint angles (``JOINTS`` order) of the original's reset pose: left ankle ``foot_offset``
+        m ahead of its hip, right ankle as far behind, both ``HIP_HEIGHT`` below, feet flat."""
+        left = leg_angles(foot_offset, self.HIP_HEIGHT, self.THIGH_LENGTH, self.SHANK_LENGTH)
+        right = leg_angles(-foot_offset, self.HIP_HEIGHT, self.THIGH_LENGTH, self.SHANK_LENGTH)
+        return np.array([*left, *right])
+
+    @property
+    def foot_heights(self) -> np.ndarray:
+        """Height of the lowest corner of each foot box above the floor, m, in ``LEGS`` order."""
+        d = self.data
+        out = np.empty(len(LEGS))
+        for i, g in enumerate(self._feet):
+            corners = d.geom_xpos[g] + (_BOX_CORNERS * self.model.geom_size[g]) @ d.geom_xmat[g].reshape(3, 3).T
+            out[i] = corners[:, 2].min()
+        return out
+
+    def height_error(self) -> float:
+        """``z_hat = (z - DESIRED_HEIGHT) / DESIRED_HEIGHT``, the torso's scaled height error."""
+        return (self.torso_height - self.DESIRED_HEIGHT) / self.DESIRED_HEIGHT
+
+    def termination_checks(self) -> dict[str, bool]:
+        """Each termination rule (``TERMINATION_RULES``) and whether it holds now."""
+        roll, pitch, yaw = self.torso_orientation_rpy
+        return {
+            "fallen": self.torso_height < self.FALLEN_HEIGHT,
+            "lateral_out_of_bounds": abs(float(self.data.xipos[self._torso][1])) > self.LATERAL_LIMIT,
+            "roll_out_of_bounds": abs(roll) > self.ANGLE_LIMIT,
+            "pitch_out_of_bounds": abs(pitch) > self.ANGLE_LIMIT,
+            "yaw_out_of_bounds": abs(yaw) > self.ANGLE_LIMIT,
+        }
+
+    def termination_reason(self) -> str | None:
+        """The first rule of ``TERMINATION_RULES`` that holds, or ``None``."""
+        checks = self.termination_checks()
+        return next((rule for rule in TERMINATION_RULES if checks[rule]), None)
+
+    # ------------------------------------------------------------------ gym API pieces
+    def _observation(self) -> np.ndarray:
+        _, y, z = self.torso_position
+        roll, pitch, yaw = self.torso_orientation_rpy
+        wx, wy, wz = self.torso_angular_velocity
+        obs = np.concatenate(
+            [
+                [y / self.LATERAL_SCALE, z / self.DESIRED_HEIGHT],
+                self.torso_linear_velocity / self.LINEAR_VELOCITY_SCALE,
+                np.array([yaw, pitch, roll]) / self.ANGLE_SCALE,
+                np.array([wz, wy, wx]) / self.ANGULAR_VELOCITY_SCALE,
+                self.joint_angles / self.JOINT_ANGLE_SCALE,
+                self.joint_velocities / self.JOINT_VELOCITY_SCALE,
+                self._previous_action,
+            ]
+        )
+        return obs.astype(np.float32)
+
+    def _reward_terms(self, forward_velocity: float, action: np.ndarray) -> dict[str, float]:
+        y = float(self.data.xipos[self._torso][1])
+        return {
+            "forward_velocity": float(forward_velocity),
+            "lateral_penalty": -self.LATERAL_WEIGHT * y**2,
+            "height_penalty": -self.HEIGHT_WEIGHT * self.height_error() ** 2,
+            "alive_bonus": self.alive_bonus,
+            "control_penalty": -self.CONTROL_WEIGHT * float(np.sum(action**2)),
+        }
+
+    @staticmethod
+    def _option(options: dict, key: str, size: int) -> np.ndarray | None:
+        if key not in options:
+            return None
+        value = np.asarray(options[key], dtype=float).reshape(-1)
+        if value.shape != (size,) or not np.all(np.isfinite(value)):
+            raise ValueError(f"options[{key!r}] must be {size} finite value(s); got {options[key]!r}.")
+        return value
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        rng = self.np_random
+        options = options or {}
+        unknown = set(options) - {"foot_offset", "torso_velocity"}
+        if unknown:
+            raise ValueError(f"unknown reset options {sorted(unknown)}; the options are 'foot_offset' and 'torso_velocity'.")
+        # the original's draws, in its order: random start?, moving start?, velocities, foot offset
+        offset, velocity = 0.0, np.zeros(2)
+        if rng.random() < self.RANDOM_START_PROBABILITY:
+            if rng.random() < self.MOVING_START_PROBABILITY:
+                velocity = rng.uniform(-1.0, 1.0, 2) * (self.MAX_SPEED_X, self.MAX_SPEED_Y)
+            offset = self.MAX_FOOT_OFFSET * float(rng.uniform(-1.0, 1.0))
+        if (value := self._option(options, "foot_offset", 1)) is not None:
+            offset = float(value[0])
+        if (value := self._option(options, "torso_velocity", 2)) is not None:
+            velocity = value
+        q = self.stance_angles(offset)  # raises ValueError when out of reach
+        if np.any(q < self.joint_ranges[:, 0]) or np.any(q > self.joint_ranges[:, 1]):
+            raise ValueError(
+                f"options['foot_offset'] = {offset} puts a joint outside its range {self.joint_ranges.tolist()}: {q}."
+            )
+        mujoco.mj_resetDataKeyframe(self.model, self.data, self._key)
+        d, r = self.data, self._root_qpos
+        d.qpos[self._qpos] = q
+        d.qpos[r : r + 3] = 0.0
+        d.qpos[r + 3 : r + 7] = (1.0, 0.0, 0.0, 0.0)
+        mujoco.mj_kinematics(self.model, d)
+        d.qpos[r + 2] = -float(np.min(self.foot_heights))  # soles on the floor
+        d.qvel[:] = 0.0
+        d.qvel[self._root_qvel : self._root_qvel + 2] = velocity  # the whole robot moves with the torso
+        d.ctrl[:] = 0.0
+        mujoco.mj_forward(self.model, d)
+        self.stand_angles = q
+        self._previous_action = np.zeros(6)
+        self._steps = 0
+        return self._observation(), self._info(None, None)
+
+    def _info(self, terms: dict | None, reason: str | None) -> dict:
+        info = {
+            "termination_reason": reason,
+            "torso_position": self.torso_position,
+            "torso_orientation_rpy": self.torso_orientation_rpy,
+            "time": self.time,
+        }
+        if terms:
+            info.update(terms)
+        return info
+
+    def step(self, action):
+        a = self._checked(action)
+        x_before = float(self.data.xipos[self._torso][0])
+        self.data.ctrl[self._actuators] = self.TORQUE_LIMIT * a
+        self._simulate()
+        self._steps += 1
+        self._previous_action = a
+        forward_velocity = (float(self.data.xipos[self._torso][0]) - x_before) / self.SAMPLE_TIME
+        terms = self._reward_terms(forward_velocity, a)
+        reward = float(sum(terms.values()))
+        reason = self.termination_reason()
+        terminated = reason is not None
+        truncated = self._steps >= self.MAX_STEPS and not terminated
+        return self._observation(), reward, terminated, truncated, self._info(terms, reason)

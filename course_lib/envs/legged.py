@@ -1,0 +1,64 @@
+"""What the legged robots (quadruped, biped) share: a free-floating torso and torque-driven joints.
+
+Subclasses set, in ``__init__``, ``self._torso`` (torso body id), ``self._root_qvel`` (first dof
+of the torso's free joint), ``self._qpos`` / ``self._qvel`` (the actuated joints' addresses, in
+the env's ``JOINTS`` order) and ``self._previous_action``.
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+from .mujoco_base import MujocoLessonEnv, rpy_from_matrix
+
+__all__ = ["LeggedRobotEnv"]
+
+
+class LeggedRobotEnv(MujocoLessonEnv):
+    """Torso and joint readings in the domain's words, for every legged lesson."""
+
+    @property
+    def torso_position(self) -> np.ndarray:
+        """Torso centre of mass (x, y, z) in the world, m."""
+        return self.data.xipos[self._torso].copy()
+
+    @property
+    def torso_height(self) -> float:
+        return float(self.data.xipos[self._torso][2])
+
+    @property
+    def torso_quaternion(self) -> np.ndarray:
+        """Torso orientation (w, x, y, z) in the world frame."""
+        return self.data.xquat[self._torso].copy()
+
+    @property
+    def torso_orientation_rpy(self) -> np.ndarray:
+        """Roll, pitch, yaw (rad): z-y-x Euler angles of the torso (pitch > 0: nose down)."""
+        return rpy_from_matrix(self.data.xmat[self._torso].reshape(3, 3))
+
+    @property
+    def torso_linear_velocity(self) -> np.ndarray:
+        """Velocity of the torso's centre of mass (x, y, z) in the world frame, m/s."""
+        vel6 = np.zeros(6)
+        mujoco.mj_objectVelocity(self.model, self.data, mujoco.mjtObj.mjOBJ_BODY, self._torso, vel6, 0)
+        return vel6[3:].copy()
+
+    @property
+    def torso_angular_velocity(self) -> np.ndarray:
+        """Roll, pitch and yaw rates: angular velocity about the torso's own x, y, z axes, rad/s."""
+        return self.data.qvel[self._root_qvel + 3 : self._root_qvel + 6].copy()
+
+    @property
+    def joint_angles(self) -> np.ndarray:
+        """Joint angles (rad) in the env's ``JOINTS`` order."""
+        return self.data.qpos[self._qpos].copy()
+
+    @property
+    def joint_velocities(self) -> np.ndarray:
+        return self.data.qvel[self._qvel].copy()
+
+    @property
+    def previous_action(self) -> np.ndarray:
+        """The normalised torques of the last step (zeros after a reset)."""
+        return self._previous_action.copy()
