@@ -1,12 +1,16 @@
 """The original toolbox's training vocabulary, driving SB3 through callbacks."""
 
 from .callbacks import TrainingMonitor, evaluate_policy_returns
+from .es_rl import ESResult, ESTrainer, ESTrainingOptions, train_es
 from .options import CRITERIA, Evaluator, TrainingOptions
 from .results import TrainingResult
 from .train import SHORT_MODE_STEPS, short_mode, train
 
 __all__ = [
     "CRITERIA",
+    "ESResult",
+    "ESTrainer",
+    "ESTrainingOptions",
     "SHORT_MODE_STEPS",
     "Evaluator",
     "TrainingMonitor",
@@ -15,4 +19,5 @@ __all__ = [
     "evaluate_policy_returns",
     "short_mode",
     "train",
+    "train_es",
 ]

@@ -210,8 +210,8 @@ class ESTrainingOptions:
                     raise ValueError(f"ESTrainingOptions.{name} must be a positive integer or None, got {value!r}.")
                 setattr(self, name, int(value))
         if self.seed is not None:
-            if isinstance(self.seed, bool) or int(self.seed) != self.seed or self.seed < 0:
-                raise ValueError(f"ESTrainingOptions.seed must be a non-negative integer or None, got {self.seed!r}.")
+            if isinstance(self.seed, bool) or int(self.seed) != self.seed or not 0 <= self.seed < 2**32:
+                raise ValueError(f"ESTrainingOptions.seed must be an integer in [0, 2**32) or None, got {self.seed!r}.")
             self.seed = int(self.seed)
         self.population_update_method = _choice(self.population_update_method, UPDATE_METHODS, "population_update_method")
         self.stop_training_criteria = _choice(self.stop_training_criteria, ES_CRITERIA, "stop_training_criteria")
@@ -308,7 +308,9 @@ def update_distribution(mean, elite, weights, damping: float) -> tuple[np.ndarra
     elite = np.atleast_2d(np.asarray(elite, dtype=np.float64))
     weights = np.asarray(weights, dtype=np.float64)
     if elite.shape[0] != weights.shape[0] or elite.shape[1] != mean.shape[0]:
-        raise ValueError(f"Elite of shape {elite.shape} does not match {weights.shape[0]} weights and {mean.shape[0]} parameters.")
+        raise ValueError(
+            f"Elite of shape {elite.shape} does not match {weights.shape[0]} weights and {mean.shape[0]} parameters."
+        )
     new_mean = weights @ elite
     new_var = weights @ (elite - mean) ** 2 + float(damping)
     return new_mean, new_var
@@ -459,7 +461,7 @@ class ESResult:
         ax.set_xlabel("generation")
         ax.set_ylabel("fitness (episode reward)")
         ax.grid(True, alpha=0.3)
-        ax.legend(loc="lower right")
+        ax.legend(loc="best", fontsize="small")
         ax.set_title(title or f"Evolution strategy: {self.summary().split(';')[0]}")
         return fig
 
@@ -540,7 +542,7 @@ class ESTrainer:
         agent = self.agent
         seed = opts.seed if opts.seed is not None else getattr(agent, "seed", None)
         if seed is None:
-            seed = int(np.random.SeedSequence().entropy % (2**63))
+            seed = int(np.random.SeedSequence().entropy % 2**32)
         self.base_seed = int(seed)
         # Seed python/numpy/torch (SB3's replay sampling and target noise), as SB3 does at construction.
         agent.set_random_seed(self.base_seed)
@@ -726,7 +728,9 @@ class ESTrainer:
                         flush=True,
                     )
                 if bar is not None:
-                    bar.set_postfix({"best": f"{record['best_fitness']:.4g}", "avg": f"{record['average_reward']:.4g}"}, refresh=False)
+                    bar.set_postfix(
+                        {"best": f"{record['best_fitness']:.4g}", "avg": f"{record['average_reward']:.4g}"}, refresh=False
+                    )
                     bar.update(1)
                 if self.result.stop_reason:
                     break

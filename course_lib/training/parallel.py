@@ -15,6 +15,8 @@ Backends
 ``"none"``       in this process (its own env and actor copy; the agent's actor is untouched).
 ``"processes"``  a :mod:`multiprocessing` pool (``spawn`` or ``forkserver`` context); each worker
                  builds its env and its actor copy once, then receives parameter vectors as numpy.
+                 The env factory travels by value (cloudpickle), so a lambda or a function defined
+                 in a notebook works.
 ``"ray"``        Ray actors (optional dependency, imported only when chosen).
 
 Workers run torch with one thread: the course's networks are small, and processes that each
@@ -84,14 +86,18 @@ def make_env_fn(env_fn: str | Callable[[], gym.Env], env_kwargs: dict | None = N
     return env_fn
 
 
-def _check_picklable(obj, what: str, backend: str) -> bytes:
+def _serialise_env_fn(env_fn, backend: str) -> bytes:
+    """``env_fn`` as bytes for the workers, by value where needed (cloudpickle, a gymnasium
+    dependency): lambdas and functions defined in a notebook or script travel too."""
+    import cloudpickle
+
     try:
-        return pickle.dumps(obj)
-    except Exception as exc:  # lambdas, local functions, open handles...
+        return cloudpickle.dumps(env_fn)
+    except Exception as exc:  # open handles, locks, ...
         raise ValueError(
-            f"The {backend!r} backend sends the {what} to its workers, but it cannot be pickled ({exc}). "
+            f"The {backend!r} backend sends the env factory to its workers, but it cannot be pickled ({exc}). "
             "Pass a gym env id string (with env_kwargs), functools.partial(gym.make, 'Id-v0', ...), or a "
-            "function defined at module level; or use parallel_backend='none'."
+            "function that builds everything it needs when called; or use parallel_backend='none'."
         ) from exc
 
 
@@ -246,15 +252,23 @@ class InProcessEvaluator(_Evaluator):
 
 
 _WORKER: PolicyRunner | None = None
+_WORKER_ERROR: str | None = None
 
 
-def _init_worker(env_fn, actor_blob: bytes, max_steps: int) -> None:
-    global _WORKER
+def _init_worker(env_fn_blob: bytes, actor_blob: bytes, max_steps: int) -> None:
+    # A failing initializer would make the pool start replacement workers forever: keep the
+    # error and report it from the first task instead.
+    global _WORKER, _WORKER_ERROR
     th.set_num_threads(1)
-    _WORKER = PolicyRunner(env_fn, _actor_from_bytes(actor_blob), max_steps)
+    try:
+        _WORKER = PolicyRunner(pickle.loads(env_fn_blob), _actor_from_bytes(actor_blob), max_steps)
+    except BaseException as exc:
+        _WORKER_ERROR = f"{type(exc).__name__}: {exc}"
 
 
 def _run_task(task):
+    if _WORKER is None:
+        raise RuntimeError(f"An evaluation worker could not build its env and actor: {_WORKER_ERROR}")
     params, seeds = task
     return _WORKER.run(params, seeds)
 
@@ -273,10 +287,12 @@ class ProcessEvaluator(_Evaluator):
 
         if context not in ("spawn", "forkserver"):
             raise ValueError(f"context must be 'spawn' or 'forkserver', got {context!r}.")
-        _check_picklable(env_fn, "env factory", self.backend)
+        env_blob = _serialise_env_fn(env_fn, self.backend)
         blob = _actor_bytes(actor_copy(actor))
         self.num_workers = int(num_workers)
-        self._pool = mp.get_context(context).Pool(self.num_workers, initializer=_init_worker, initargs=(env_fn, blob, max_steps))
+        self._pool = mp.get_context(context).Pool(
+            self.num_workers, initializer=_init_worker, initargs=(env_blob, blob, max_steps)
+        )
 
     def evaluate(self, param_vectors, seeds):
         # map keeps the order of the tasks; chunks of one balance uneven episode lengths
@@ -303,9 +319,9 @@ def _import_ray():
 class _RayRunner:
     """The Ray actor class body (wrapped with ``ray.remote`` on first use)."""
 
-    def __init__(self, env_fn, actor_blob: bytes, max_steps: int):
+    def __init__(self, env_fn_blob: bytes, actor_blob: bytes, max_steps: int):
         th.set_num_threads(1)
-        self.runner = PolicyRunner(env_fn, _actor_from_bytes(actor_blob), max_steps)
+        self.runner = PolicyRunner(pickle.loads(env_fn_blob), _actor_from_bytes(actor_blob), max_steps)
 
     def run(self, params, seeds):
         return self.runner.run(params, seeds)
@@ -322,13 +338,13 @@ class RayEvaluator(_Evaluator):
 
     def __init__(self, env_fn, actor, max_steps: int, num_workers: int = 2):
         ray = _import_ray()
-        _check_picklable(env_fn, "env factory", self.backend)
+        env_blob = _serialise_env_fn(env_fn, self.backend)
         self._ray = ray
         self._started = not ray.is_initialized()
         ray.init(num_cpus=int(num_workers), include_dashboard=False, ignore_reinit_error=True, log_to_driver=False)
         blob = ray.put(_actor_bytes(actor_copy(actor)))
         remote = ray.remote(num_cpus=1)(_RayRunner)
-        self._workers = [remote.remote(env_fn, blob, max_steps) for _ in range(int(num_workers))]
+        self._workers = [remote.remote(env_blob, blob, max_steps) for _ in range(int(num_workers))]
 
     def evaluate(self, param_vectors, seeds):
         tasks = self._tasks(param_vectors, seeds)
@@ -357,8 +373,12 @@ def make_evaluator(
     context: str = "spawn",
     n_tasks: int | None = None,
 ) -> Any:
-    """The evaluator of ``backend`` (see the module docstring); close it (or use ``with``) when done."""
+    """The evaluator of ``backend`` (see the module docstring); close it (or use ``with``) when done.
+
+    ``env_fn`` may also be a gym env id.
+    """
     backend = backend.lower()
+    env_fn = make_env_fn(env_fn)
     if backend == "none":
         return InProcessEvaluator(env_fn, actor, max_steps)
     workers = num_workers or default_num_workers(n_tasks or os.cpu_count() or 1)

@@ -1,0 +1,36 @@
+# ES-TD3 (evolution strategy + TD3, after CEM-RL), keyed by env id.
+# `agent`, `gradient_threshold` and `networks` build the TD3 agent (build_agent("td3", env, config=...));
+# `es` holds the evolution-strategy options (ESTrainingOptions.from_dict). Noise values are in
+# action units, as in td3.yaml.
+#
+# Pendulum-v1: the quick demonstration (and the test suite's learning check). Small networks and
+# population; the TD3 actor learns within about ten generations and pulls the elite.
+Pendulum-v1:
+  agent:
+    learning_rate: 1.0e-3        # actor and critics, CEM-RL's reference value
+    buffer_size: 200000
+    batch_size: 128
+    gamma: 0.98
+    tau: 0.005
+    policy_delay: 2
+    target_policy_noise: 0.4     # action units: 0.2 of the [-2, 2] N m half range, as in CEM-RL
+    target_noise_clip: 1.0       # action units: 0.5 of the half range
+    learning_starts: 200         # the first generation's transitions come before any update
+  gradient_threshold: null       # no per-parameter clip: Pendulum's returns are in the hundreds
+  networks:
+    actor: [64, 64]
+    critic: {joint: [64, 64]}    # the stock [observation, action] critic
+  es:
+    population_size: 6
+    percentage_elite_size: 50
+    max_generations: 10
+    max_steps_per_episode: 200
+    train_epochs: 60
+    evaluations_per_individual: 1
+    population_update_method: WeightedMixing
+    initial_standard_deviation: 0.25
+    initial_standard_deviation_bias: 0.25
+    score_averaging_window_length: 5
+    stop_training_criteria: AverageReward
+    stop_training_value: -200.0
+    returned_policy: BestPolicy

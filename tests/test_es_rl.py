@@ -1,0 +1,391 @@
+"""Evolution-strategy training (ES-TD3): options, the CEM update, the trainer, backends, learning."""
+
+import math
+import pickle
+import threading
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import torch as th
+
+import course_lib  # noqa: F401
+from course_lib.agents import build_agent, load_config
+from course_lib.training.es_rl import (
+    ESResult,
+    ESTrainer,
+    ESTrainingOptions,
+    bias_mask,
+    cem_weights,
+    decay_damping,
+    elite_size,
+    es_criterion_value,
+    select_elite,
+    train_es,
+    update_distribution,
+)
+from course_lib.training.parallel import InProcessEvaluator, make_evaluator
+
+ENV_ID = "Pendulum-v1"
+TINY = {
+    "agent": {"learning_rate": 1e-3, "buffer_size": 10_000, "batch_size": 32, "learning_starts": 32, "gamma": 0.98},
+    "gradient_threshold": None,
+    "networks": {"actor": [16], "critic": {"joint": [16]}},
+}
+
+
+def tiny_agent(seed=0):
+    return build_agent("td3", gym.make(ENV_ID), config=TINY, seed=seed)
+
+
+def tiny_options(**kw):
+    base = dict(population_size=4, max_generations=2, max_steps_per_episode=20, train_epochs=2)
+    base.update(kw)
+    return ESTrainingOptions(**base)
+
+
+def actor_params(agent):
+    return th.nn.utils.parameters_to_vector(agent.actor.parameters()).detach().numpy().copy()
+
+
+@pytest.fixture(autouse=True)
+def full_mode(monkeypatch):
+    monkeypatch.delenv("COURSE_SHORT", raising=False)
+
+
+# ----------------------------------------------------------------------------- options
+def test_options_defaults_are_the_originals():
+    o = ESTrainingOptions()
+    assert (o.population_size, o.percentage_elite_size, o.train_epochs, o.evaluations_per_individual) == (25, 50, 10, 1)
+    assert o.population_update_method == "WeightedMixing" and o.returned_policy == "BestPolicy"
+    assert o.initial_standard_deviation == o.initial_standard_deviation_bias == 0.25
+    assert (o.damping, o.damping_limit) == (1e-3, 1e-5)
+    assert o.elite_size == 12
+
+
+@pytest.mark.parametrize(
+    "bad",
+    [
+        {"population_size": 0},
+        {"percentage_elite_size": 0},
+        {"percentage_elite_size": 101},
+        {"train_epochs": -1},
+        {"max_generations": 2.5},
+        {"population_update_method": "Average"},
+        {"stop_training_criteria": "EpisodeReward"},
+        {"returned_policy": "LastPolicy"},
+        {"parallel_backend": "threads"},
+        {"initial_standard_deviation": -0.1},
+        {"stop_training_value": math.nan},
+        {"damping_decay": 1.5},
+        {"num_workers": 0},
+        {"mp_context": "fork"},
+        {"seed": -1},
+        {"seed": 2**32},
+    ],
+)
+def test_options_validation(bad):
+    with pytest.raises(ValueError):
+        ESTrainingOptions(**bad)
+
+
+def test_options_from_dict_takes_the_originals_names():
+    o = ESTrainingOptions.from_dict(
+        {
+            "PopulationSize": 20,
+            "MaxGeneration": 7,
+            "StopTrainingCriteria": "averagereward",
+            "PopulationUpdateOptions": {"UpdateMethod": "UniformMixing", "InitialStandardDeviationBias": 0.1},
+            "UseParallel": True,
+        }
+    )
+    assert (o.population_size, o.max_generations, o.stop_training_criteria) == (20, 7, "AverageReward")
+    assert (o.population_update_method, o.initial_standard_deviation_bias) == ("UniformMixing", 0.1)
+    assert o.parallel_backend == "processes"
+    with pytest.raises(ValueError, match="Unknown"):
+        ESTrainingOptions.from_dict({"Plots": "none"})
+
+
+def test_es_config_builds_agent_and_options():
+    cfg = load_config("es_td3", ENV_ID)
+    o = ESTrainingOptions.from_dict(cfg["es"])
+    agent = build_agent("td3", gym.make(ENV_ID), config=cfg, seed=0)
+    assert o.population_size == 6 and agent.batch_size == 128
+    assert agent.target_policy_noise == pytest.approx(0.2)  # 0.4 N m on a 2 N m half range
+
+
+# ----------------------------------------------------------------------------- the CEM parts
+def test_population_sampling_shapes_and_weight_bias_std():
+    agent = tiny_agent()
+    opts = tiny_options(initial_standard_deviation=0.3, initial_standard_deviation_bias=0.05)
+    trainer = ESTrainer(agent, ENV_ID, opts)
+    trainer.initialise()
+    mask = bias_mask(agent.actor)
+    # actor [16] on Pendulum: weights 3x16 + 16x1, biases 16 + 1
+    assert trainer.num_parameters == 3 * 16 + 16 + 16 + 1 and mask.sum() == 17
+    np.testing.assert_array_equal(trainer.mean, actor_params(agent))
+    pop = trainer.sample_population(4000)
+    assert pop.shape == (4000, trainer.num_parameters) and pop.dtype == np.float32
+    std = pop.std(axis=0)
+    np.testing.assert_allclose(std[~mask], 0.3, rtol=0.06)
+    np.testing.assert_allclose(std[mask], 0.05, rtol=0.06)
+    np.testing.assert_allclose(pop.mean(axis=0), trainer.mean, atol=0.03)
+    assert trainer.sample_population().shape == (4, trainer.num_parameters)
+
+
+def test_elite_selection():
+    np.testing.assert_array_equal(select_elite([3.0, 1.0, 5.0, 5.0, 2.0], 3), [2, 3, 0])  # best first, ties in order
+    assert (elite_size(25, 50), elite_size(6, 50), elite_size(3, 10), elite_size(10, 100)) == (12, 3, 1, 10)
+    with pytest.raises(ValueError):
+        select_elite([1.0, 2.0], 3)
+    with pytest.raises(ValueError):
+        select_elite([1.0, math.nan], 1)
+
+
+def test_weighted_mixing_by_hand():
+    # w_i ∝ log((mu + 1) / i): mu = 2 -> log 3, log 1.5 ; mu = 3 -> log 4, log 2, log 4/3
+    np.testing.assert_allclose(cem_weights(2), [0.730423, 0.269577], atol=1e-6)
+    np.testing.assert_allclose(cem_weights(3), [0.585645, 0.292823, 0.121532], atol=1e-6)
+    mean_old = np.array([1.0, 0.0])
+    elite = np.array([[1.0, 2.0], [3.0, -2.0]])  # best first
+    mean, var = update_distribution(mean_old, elite, cem_weights(2), damping=1e-3)
+    # mean: w1 x1 + w2 x2 = [0.730423 + 3 * 0.269577, 2 * 0.730423 - 2 * 0.269577]
+    np.testing.assert_allclose(mean, [1.539154, 0.921692], atol=1e-5)
+    # variance around the OLD mean: w1 (1-1)^2 + w2 (3-1)^2 ; w1 2^2 + w2 (-2)^2 ; plus damping
+    np.testing.assert_allclose(var, [4 * 0.269577 + 1e-3, 4.0 + 1e-3], atol=1e-5)
+
+
+def test_uniform_mixing_by_hand():
+    np.testing.assert_allclose(cem_weights(4, "UniformMixing"), [0.25] * 4)
+    mean, var = update_distribution([1.0, 0.0], [[1.0, 2.0], [3.0, -2.0]], cem_weights(2, "UniformMixing"), damping=0.0)
+    np.testing.assert_allclose(mean, [2.0, 0.0])
+    np.testing.assert_allclose(var, [2.0, 4.0])
+
+
+def test_damping_decay():
+    d = 1e-3
+    d = decay_damping(d, 1e-5, 0.95)
+    assert d == pytest.approx(0.95e-3 + 0.05e-5)
+    for _ in range(500):
+        d = decay_damping(d, 1e-5, 0.95)
+    assert d == pytest.approx(1e-5, rel=1e-6)
+    # in training: generation g adds damping_g, then it decays
+    result = train_es(tiny_agent(), ENV_ID, tiny_options(max_generations=3, train_epochs=0))
+    used = result.column("damping")
+    np.testing.assert_allclose(used, [1e-3, 9.505e-4, 0.95 * 9.505e-4 + 0.05e-5])
+
+
+def test_criterion_values_by_hand():
+    r = ESResult(window=2)
+    assert es_criterion_value("AverageReward", r) is None
+    for reward in (1.0, 5.0, 3.0):
+        r.add_generation({"best_fitness": reward, "mean_fitness": 0.0, "elite_mean_fitness": 0.0})
+    assert es_criterion_value("GenerationReward", r) == 3.0
+    assert es_criterion_value("AverageReward", r) == 4.0  # (5 + 3) / 2
+    assert es_criterion_value("None", r) is None
+    assert r.best_fitness == 5.0 and r.best_generation == 2
+
+
+# ----------------------------------------------------------------------------- the trainer
+def test_fitness_is_the_mean_over_evaluations():
+    agent = tiny_agent()
+    trainer = ESTrainer(agent, ENV_ID, tiny_options(max_generations=1, train_epochs=0, evaluations_per_individual=2))
+    result = trainer.train()
+    assert result.total_env_steps == agent.replay_buffer.size() == 5 * 2 * 20
+    rewards = agent.replay_buffer.rewards[:200, 0].reshape(5, 2, 20).sum(axis=2)  # per individual and episode
+    np.testing.assert_allclose(result.generations[0]["fitness"], rewards.mean(axis=1), rtol=1e-5)
+
+
+def test_generation_fills_shared_buffer_like_sb3():
+    agent = tiny_agent()
+    opts = tiny_options(max_generations=1, train_epochs=0)
+    trainer = ESTrainer(agent, ENV_ID, opts)
+    result = trainer.train()
+    rb, n = agent.replay_buffer, result.total_env_steps
+    assert n == (4 + 1) * 20 and rb.size() == n == agent.num_timesteps
+    assert rb.observations.shape[1:] == (1, 3) and rb.actions.shape[1:] == (1, 1)
+    actions = rb.actions[:n, 0]
+    assert np.all(np.abs(actions) <= 1.0) and np.abs(actions).max() > 0.05  # the policy's [-1, 1] scale
+    # episodes of 20 steps cut by max_steps: done + TimeLimit.truncated at each end, contiguous within
+    ends = np.zeros(n, bool)
+    ends[19::20] = True
+    np.testing.assert_array_equal(rb.dones[:n, 0].astype(bool), ends)
+    np.testing.assert_array_equal(rb.timeouts[:n, 0], ends)
+    np.testing.assert_array_equal(rb.next_observations[:19, 0], rb.observations[1:20, 0])
+    assert len(result.generations[0]["fitness"]) == 5  # the population and the TD3 actor
+
+
+def test_returned_policy_best_and_mean():
+    agent = tiny_agent()
+    trainer = ESTrainer(agent, ENV_ID, tiny_options(max_generations=3))
+    result = trainer.train()
+    np.testing.assert_array_equal(actor_params(agent), trainer.best_parameters)
+    assert result.best_fitness == max(result.best_fitnesses) == trainer.best_fitness
+    assert result.returned_policy == "BestPolicy"
+    # the best actor really scores its fitness: replay its episodes with its generation's seeds
+    g = result.best_generation - 1
+    i = int(np.argmax(result.generations[g]["fitness"]))
+    seeds = trainer.episode_seeds(g, len(result.generations[g]["fitness"]), 1)[i]
+    ev = InProcessEvaluator(trainer.env_fn, agent.actor, 20)
+    ((returns, _),) = ev.evaluate(trainer.best_parameters[None], [seeds])
+    assert np.mean(returns) == pytest.approx(result.best_fitness, abs=1e-9)
+    # agent.predict acts with the returned policy
+    obs = np.array([0.3, -0.2, 0.5], dtype=np.float32)
+    action, _ = agent.predict(obs, deterministic=True)
+    action2, _ = ev.runner.actor.predict(obs, deterministic=True)
+    np.testing.assert_array_equal(action, action2)
+    # the gradient-trained actor is kept aside
+    assert trainer.rl_actor_parameters.shape == trainer.best_parameters.shape
+
+    agent = tiny_agent()
+    trainer = ESTrainer(agent, ENV_ID, tiny_options(max_generations=3, returned_policy="MeanPolicy"))
+    trainer.train()
+    np.testing.assert_array_equal(actor_params(agent), trainer.mean.astype(np.float32))
+
+
+def test_stop_criteria():
+    def run(criterion, value, generations):
+        opts = tiny_options(max_generations=generations, stop_training_criteria=criterion, stop_training_value=value)
+        return train_es(tiny_agent(), ENV_ID, opts)
+
+    r = run("GenerationReward", -1e9, 5)
+    assert r.num_generations == 1 and r.stop_reason.startswith("GenerationReward")
+    r = run("AverageReward", -1e9, 5)
+    assert r.num_generations == 1 and r.stop_reason.startswith("AverageReward")
+    r = run("AverageReward", 1e9, 3)
+    assert r.num_generations == 3 and r.stop_reason == "reached 3 generations"
+    rewards = r.column("generation_reward")
+    np.testing.assert_allclose(r.average_rewards, [np.mean(rewards[max(0, k - 4) : k + 1]) for k in range(3)])
+
+
+def test_same_seed_same_result():
+    def run(seed):
+        agent = tiny_agent(seed=seed)
+        res = train_es(agent, ENV_ID, tiny_options(seed=seed))
+        return res, actor_params(agent)
+
+    (a, pa), (b, pb), (c, _) = run(3), run(3), run(4)
+    assert a.generations[-1]["gradient_steps"] > 0
+    for ga, gb in zip(a.generations, b.generations, strict=True):
+        assert ga["fitness"] == gb["fitness"] and ga["mean_std"] == gb["mean_std"]
+        assert ga["critic_loss"] == gb["critic_loss"]
+    np.testing.assert_array_equal(pa, pb)
+    assert a.column("fitness") != c.column("fitness")
+
+
+def test_result_save_load_and_plot(tmp_path):
+    result = train_es(tiny_agent(), ENV_ID, tiny_options())
+    path = result.save(tmp_path / "es.json")
+    back = ESResult.load(path)
+    assert back.to_dict() == result.to_dict() and back.best_fitness == result.best_fitness
+    assert set(back.generations[0]) >= {"best_fitness", "mean_fitness", "elite_mean_fitness", "mean_std", "critic_loss"}
+    fig = back.plot()
+    assert len(fig.axes[0].lines) == 5
+    import matplotlib.pyplot as plt
+
+    plt.close(fig)
+
+
+def test_checkpoint_resume_continues_exactly(tmp_path):
+    straight = ESTrainer(tiny_agent(), ENV_ID, tiny_options(max_generations=3))
+    full = straight.train()
+    first = ESTrainer(tiny_agent(), ENV_ID, tiny_options(max_generations=2), checkpoint_dir=tmp_path)
+    first.train()
+    agent = tiny_agent(seed=99)  # a different start: everything comes from the checkpoint
+    resumed = ESTrainer(agent, ENV_ID, tiny_options(max_generations=3), checkpoint_dir=tmp_path)
+    res = resumed.train(resume=True)
+    assert res.num_generations == 3
+    assert res.column("fitness") == full.column("fitness")
+    np.testing.assert_array_equal(res.column("critic_loss"), full.column("critic_loss"))
+    np.testing.assert_array_equal(resumed.rl_actor_parameters, straight.rl_actor_parameters)
+
+
+def test_short_mode_is_tiny_and_verbose_prints(monkeypatch, capsys):
+    monkeypatch.setenv("COURSE_SHORT", "1")
+    opts = ESTrainingOptions(population_size=6, max_generations=50, max_steps_per_episode=200, verbose=1, progress_bar=True)
+    r = train_es(tiny_agent(), ENV_ID, opts)
+    assert r.num_generations == 2 and r.total_env_steps <= 400 and r.info["short_mode"]
+    assert capsys.readouterr().out.count("Generation") == 2
+
+
+def test_bad_env_fn():
+    lock = threading.Lock()
+    with pytest.raises(ValueError, match="pickled"):
+        make_evaluator("processes", lambda: lock and gym.make(ENV_ID), tiny_agent().actor, 10, num_workers=1)
+    with pytest.raises(TypeError):
+        ESTrainer(tiny_agent(), gym.make(ENV_ID))
+
+
+# ----------------------------------------------------------------------------- backends
+def _run_backend(backend, env_fn=ENV_ID):
+    agent = tiny_agent()
+    result = train_es(agent, env_fn, tiny_options(parallel_backend=backend, num_workers=2))
+    n = agent.replay_buffer.size()
+    return result, actor_params(agent), agent.replay_buffer.observations[:n].copy(), agent.replay_buffer.actions[:n].copy()
+
+
+def test_processes_backend_agrees_exactly():
+    ref = _run_backend("none")
+    got = _run_backend("processes", lambda: gym.make(ENV_ID))  # the factory travels by value
+    assert got[0].column("fitness") == ref[0].column("fitness")
+    np.testing.assert_array_equal(got[0].column("critic_loss"), ref[0].column("critic_loss"))
+    for a, b in zip(got[1:], ref[1:], strict=True):
+        np.testing.assert_array_equal(a, b)
+
+
+@pytest.mark.slow
+def test_ray_backend_agrees_exactly():
+    """Ray is optional; starting its local runtime takes about 20 s on two busy cores."""
+    pytest.importorskip("ray")
+    ref = _run_backend("none")
+    got = _run_backend("ray")
+    assert got[0].column("fitness") == ref[0].column("fitness")
+    for a, b in zip(got[1:], ref[1:], strict=True):
+        np.testing.assert_array_equal(a, b)
+
+
+def test_in_process_evaluator_takes_any_callable():
+    agent = tiny_agent()
+    rng = np.random.default_rng(0)
+    base = actor_params(agent)
+    params = (base + 0.2 * rng.standard_normal((3, base.size))).astype(np.float32)
+    seeds = [[1, 2], [3, 4], [5, 6]]
+    with make_evaluator("none", lambda: gym.make(ENV_ID), agent.actor, 15) as ev:  # no pickling in-process
+        ref = ev.evaluate(params, seeds)
+    assert len(ref) == 3 and len(ref[0][0]) == 2 and ref[0][1].steps == 30
+    assert pickle.loads(pickle.dumps(ref))[0][1].observations.shape == (30, 3)
+
+
+def test_worker_that_cannot_start_reports_instead_of_hanging():
+    import cloudpickle
+
+    from course_lib.training import parallel
+
+    def no_env():
+        raise OSError("no display")
+
+    actor = parallel._actor_bytes(parallel.actor_copy(tiny_agent().actor))
+    parallel._init_worker(cloudpickle.dumps(no_env), actor, 10)  # what a pool worker runs first
+    with pytest.raises(RuntimeError, match="no display"):
+        parallel._run_task((np.zeros(3), [0]))
+
+
+# ----------------------------------------------------------------------------- learning
+@pytest.mark.slow
+def test_learns_pendulum():
+    """A few generations of ES-TD3 on Pendulum-v1 clearly beat the initial population (about 25 s)."""
+    from course_lib.training.callbacks import evaluate_policy_returns
+
+    cfg = load_config("es_td3", ENV_ID)
+    agent = build_agent("td3", gym.make(ENV_ID), config=cfg, seed=0)
+    opts = ESTrainingOptions.from_dict({**cfg["es"], "stop_training_criteria": "None"})
+    trainer = ESTrainer(agent, ENV_ID, opts)
+    result = trainer.train()
+    first = result.generations[0]
+    late_elite = np.mean(result.elite_mean_fitnesses[-3:])
+    assert late_elite > first["elite_mean_fitness"] + 250, result.elite_mean_fitnesses
+    assert late_elite > first["mean_fitness"] + 400
+    # the gradient-trained actor, on episodes it never saw, is far better than the initial population
+    trainer.load_actor_vector(trainer.policy_parameters("RLActor"))
+    fresh = np.mean(evaluate_policy_returns(agent, gym.make(ENV_ID), 5, 200, seeds=range(100, 105)))
+    assert fresh > first["mean_fitness"] + 500, (fresh, first["mean_fitness"])
