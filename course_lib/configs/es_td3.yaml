@@ -34,3 +34,38 @@ Pendulum-v1:
     stop_training_criteria: AverageReward
     stop_training_value: -200.0
     returned_policy: BestPolicy
+
+# BipedWalk-v0: the lesson (the original's options: population 25, elite 50 %, 50 train epochs,
+# weighted mixing, initial standard deviations 0.25, stop at a generation reward of 250, best
+# policy returned). TD3 settings of CEM-RL's reference implementation.
+course_lib/BipedWalk-v0:
+  agent:
+    learning_rate: 1.0e-3
+    buffer_size: 1000000
+    batch_size: 100
+    gamma: 0.99
+    tau: 0.005
+    policy_delay: 2
+    target_policy_noise: 0.2     # action units ([-1, 1] normalised torques)
+    target_noise_clip: 0.5
+    learning_starts: 1000
+  gradient_threshold: 1.0
+  networks:
+    actor: [400, 300]
+    critic: {observation: [400, 300], action: [300], joint: []}
+  es:
+    population_size: 25
+    percentage_elite_size: 50
+    max_generations: 2000
+    max_steps_per_episode: 400
+    train_epochs: 50
+    evaluations_per_individual: 1
+    population_update_method: WeightedMixing
+    initial_standard_deviation: 0.25
+    initial_standard_deviation_bias: 0.25
+    score_averaging_window_length: 10
+    stop_training_criteria: GenerationReward
+    stop_training_value: 250.0
+    returned_policy: BestPolicy
+    parallel_backend: processes
+    num_workers: 2
