@@ -467,7 +467,7 @@ def cpu_model() -> str:
     return platform.processor() or "unknown"
 
 
-def results_section(env_results, train_results, budget: Budget, seconds: float) -> str:
+def results_section(env_results, train_results, budget: Budget, seconds: float, es_section: str = "") -> str:
     """The measured part of the report (also printed to stdout)."""
     now = datetime.datetime.now().astimezone().strftime("%Y-%m-%d %H:%M %Z")
     versions = ", ".join(f"{name} {version}" for name, version in library_versions().items())
@@ -494,7 +494,62 @@ warm-up, the timed steps all update):
 ### Torch threads (course agent)
 
 {thread_table(train_results)}
+
+### ES-TD3 (population 25): generation wall time, and the population evaluated by 2 worker processes against 1
+
+{es_section}
+
+The actors are drawn from the initial distribution. At that stage the biped's episodes end
+within a few steps, so its evaluation is mostly fixed costs; the speed-up shows on long episodes
+(Pendulum's are 200 steps), and grows as the biped learns to stay up.
 """
+
+
+# ---------------------------------------------------------------------------------- ES-RL
+ES_CASES = (("course_lib/BipedWalk-v0", 400), ("Pendulum-v1", 200))  # (env id, steps per episode)
+
+
+def es_generation_seconds(env_id: str, max_steps: int, generations: int) -> tuple[float, int]:
+    """Mean wall time of one ES-TD3 generation (population 25, one train epoch, in-process)."""
+    from course_lib.training.es_rl import ESTrainingOptions, train_es
+
+    cfg = load_config("es_td3", env_id)
+    agent = build_agent("td3", gym.make(env_id), config=cfg, seed=SEED)
+    es = {**cfg["es"], "population_size": 25, "max_generations": generations, "max_steps_per_episode": max_steps}
+    es.update(train_epochs=1, parallel_backend="none", progress_bar=False, verbose=0)
+    es.update(stop_training_criteria="None", seed=SEED)
+    result = train_es(agent, env_id, ESTrainingOptions.from_dict(es))
+    return result.wall_time_s / generations, result.total_env_steps // generations
+
+
+def population_evaluation_seconds(env_id: str, max_steps: int, backend: str, workers: int, repeats: int) -> float:
+    """Best wall time of evaluating 25 actors (the initial distribution) with a warm evaluator."""
+    from torch.nn.utils import parameters_to_vector
+
+    from course_lib.training.parallel import make_evaluator
+
+    cfg = load_config("es_td3", env_id)
+    actor = build_agent("td3", gym.make(env_id), config=cfg, seed=SEED).actor
+    mean = parameters_to_vector(actor.parameters()).detach().numpy()
+    rng = np.random.default_rng(SEED)
+    population = mean + 0.25 * rng.standard_normal((25, mean.size))
+    seeds = [[1000 + i] for i in range(25)]
+    with make_evaluator(backend, env_id, actor, max_steps, num_workers=workers) as evaluator:
+        evaluator.evaluate(population[:workers], seeds[:workers])  # start the workers
+        return min(timed(lambda: evaluator.evaluate(population, seeds)) for _ in range(repeats))
+
+
+def es_table(generations: int, repeats: int) -> str:
+    rows = []
+    for env_id, max_steps in ES_CASES:
+        log(f"ES-TD3 on {env_id}: generations, then 1 worker vs 2 worker processes ...")
+        generation, steps = es_generation_seconds(env_id, max_steps, generations)
+        one = population_evaluation_seconds(env_id, max_steps, "none", 1, repeats)
+        two = population_evaluation_seconds(env_id, max_steps, "processes", 2, repeats)
+        rows.append([f"`{env_id}`", f"{steps:,}", f"{generation:.2f}", f"{one:.3f}", f"{two:.3f}", f"{one / two:.2f}"])
+    header = ["env id", "env steps / generation", "generation (s)", "evaluation, 1 worker (s)", "2 processes (s)"]
+    header.append("speed-up")
+    return markdown_table(header, rows, [False, True, True, True, True, True])
 
 
 # ---------------------------------------------------------------------------------- main
@@ -516,7 +571,8 @@ def main(argv=None) -> int:
         env_results.append(environment_rates(lesson, budget))
         log(f"{lesson.name}: training steps ...")
         train_results.append(training_rates(lesson, budget))
-    section = results_section(env_results, train_results, budget, time.perf_counter() - start)
+    es_section = es_table(generations=2 if args.quick else 4, repeats=1 if args.quick else 3)
+    section = results_section(env_results, train_results, budget, time.perf_counter() - start, es_section)
     args.output.parent.mkdir(parents=True, exist_ok=True)
     args.output.write_text(INTRO + "\n" + section)
     print(section)

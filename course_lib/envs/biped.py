@@ -154,6 +154,7 @@ class BipedWalkEnv(LeggedRobotEnv):
 
     MODEL_FILE = "biped/scene.xml"
     SAMPLE_TIME = 0.025  # s, agent step Ts
+    TERMINATION_RULES = TERMINATION_RULES  # checked in this order
     FINAL_TIME = 10.0  # s, episode length Tf
     MAX_STEPS = 400  # Tf / Ts
     TORQUE_LIMIT = 3.0  # N m at |action| = 1
@@ -252,11 +253,6 @@ class BipedWalkEnv(LeggedRobotEnv):
             "yaw_out_of_bounds": abs(yaw) > self.ANGLE_LIMIT,
         }
 
-    def termination_reason(self) -> str | None:
-        """The first rule of ``TERMINATION_RULES`` that holds, or ``None``."""
-        checks = self.termination_checks()
-        return next((rule for rule in TERMINATION_RULES if checks[rule]), None)
-
     # ------------------------------------------------------------------ gym API pieces
     def _observation(self) -> np.ndarray:
         _, y, z = self.torso_position
@@ -332,28 +328,3 @@ class BipedWalkEnv(LeggedRobotEnv):
         self._steps = 0
         return self._observation(), self._info(None, None)
 
-    def _info(self, terms: dict | None, reason: str | None) -> dict:
-        info = {
-            "termination_reason": reason,
-            "torso_position": self.torso_position,
-            "torso_orientation_rpy": self.torso_orientation_rpy,
-            "time": self.time,
-        }
-        if terms:
-            info.update(terms)
-        return info
-
-    def step(self, action):
-        a = self._checked(action)
-        x_before = float(self.data.xipos[self._torso][0])
-        self.data.ctrl[self._actuators] = self.TORQUE_LIMIT * a
-        self._simulate()
-        self._steps += 1
-        self._previous_action = a
-        forward_velocity = (float(self.data.xipos[self._torso][0]) - x_before) / self.SAMPLE_TIME
-        terms = self._reward_terms(forward_velocity, a)
-        reward = float(sum(terms.values()))
-        reason = self.termination_reason()
-        terminated = reason is not None
-        truncated = self._steps >= self.MAX_STEPS and not terminated
-        return self._observation(), reward, terminated, truncated, self._info(terms, reason)

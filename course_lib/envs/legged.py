@@ -2,7 +2,9 @@
 
 Subclasses set, in ``__init__``, ``self._torso`` (torso body id), ``self._root_qvel`` (first dof
 of the torso's free joint), ``self._qpos`` / ``self._qvel`` (the actuated joints' addresses, in
-the env's ``JOINTS`` order) and ``self._previous_action``.
+the env's ``JOINTS`` order), ``self._actuators``, ``self._previous_action`` and ``self._steps``;
+as class attributes ``TERMINATION_RULES``, ``TORQUE_LIMIT`` and ``MAX_STEPS``; and implement
+``termination_checks()``, ``_reward_terms(forward_velocity, action)`` and ``_observation()``.
 """
 
 from __future__ import annotations
@@ -62,3 +64,42 @@ class LeggedRobotEnv(MujocoLessonEnv):
     def previous_action(self) -> np.ndarray:
         """The normalised torques of the last step (zeros after a reset)."""
         return self._previous_action.copy()
+
+    # ------------------------------------------------------------------ the shared step
+    TERMINATION_RULES: tuple[str, ...] = ()
+
+    def termination_reason(self) -> str | None:
+        """The first rule of ``TERMINATION_RULES`` that holds, or ``None``."""
+        checks = self.termination_checks()
+        return next((rule for rule in self.TERMINATION_RULES if checks[rule]), None)
+
+    def _info(self, terms: dict | None, reason: str | None) -> dict:
+        info = {
+            "termination_reason": reason,
+            "torso_position": self.torso_position,
+            "torso_orientation_rpy": self.torso_orientation_rpy,
+            "time": self.time,
+        }
+        if terms:
+            info.update(terms)
+        return info
+
+    def _joint_torques(self, action: np.ndarray) -> np.ndarray:
+        """Motor commands (N m) for a checked, normalised action; the motors limit them."""
+        return self.TORQUE_LIMIT * action
+
+    def step(self, action):
+        a = self._checked(action)
+        x_before = float(self.data.xipos[self._torso][0])
+        self.data.ctrl[self._actuators] = self._joint_torques(a)
+        self._simulate()
+        self._steps += 1
+        self._previous_action = a
+        # forward velocity as the torso's displacement over the step: no credit for shaking
+        forward_velocity = (float(self.data.xipos[self._torso][0]) - x_before) / self.SAMPLE_TIME
+        terms = self._reward_terms(forward_velocity, a)
+        reward = float(sum(terms.values()))
+        reason = self.termination_reason()
+        terminated = reason is not None
+        truncated = self._steps >= self.MAX_STEPS and not terminated
+        return self._observation(), reward, terminated, truncated, self._info(terms, reason)

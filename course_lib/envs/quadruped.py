@@ -131,6 +131,7 @@ class QuadrupedWalkEnv(LeggedRobotEnv):
 
     MODEL_FILE = "quadruped/scene.xml"
     SAMPLE_TIME = 0.025  # s, agent step Ts
+    TERMINATION_RULES = TERMINATION_RULES  # checked in this order
     FINAL_TIME = 10.0  # s, episode length Tf
     MAX_STEPS = 400  # Tf / Ts
     TORQUE_LIMIT = 10.0  # N m at |action| = 1
@@ -298,12 +299,10 @@ class QuadrupedWalkEnv(LeggedRobotEnv):
             "yaw_out_of_bounds": abs(yaw) > self.YAW_LIMIT,
         }
 
-    def termination_reason(self) -> str | None:
-        """The first rule of ``TERMINATION_RULES`` that holds, or ``None``."""
-        checks = self.termination_checks()
-        return next((rule for rule in TERMINATION_RULES if checks[rule]), None)
-
     # ------------------------------------------------------------------ gym API pieces
+    def _joint_torques(self, action: np.ndarray) -> np.ndarray:
+        return self.feedforward + self.TORQUE_LIMIT * action  # the motors limit the sum to +/-10 N m
+
     def _simulate(self) -> None:
         """The base class's agent step, one physics step at a time to average the foot forces."""
         total = np.zeros((len(LEGS), 2))
@@ -380,31 +379,6 @@ class QuadrupedWalkEnv(LeggedRobotEnv):
         self._steps = 0
         return self._observation(), self._info(None, None)
 
-    def _info(self, terms: dict | None, reason: str | None) -> dict:
-        info = {
-            "termination_reason": reason,
-            "torso_position": self.torso_position,
-            "torso_orientation_rpy": self.torso_orientation_rpy,
-            "time": self.time,
-        }
-        if terms:
-            info.update(terms)
-        return info
-
-    def step(self, action):
-        a = self._checked(action)
-        x_before = float(self.data.xipos[self._torso][0])
-        self.data.ctrl[self._actuators] = self.feedforward + self.TORQUE_LIMIT * a  # motors limit the sum to +/-10 N m
-        self._simulate()
-        self._steps += 1
-        self._previous_action = a
-        forward_velocity = (float(self.data.xipos[self._torso][0]) - x_before) / self.SAMPLE_TIME
-        terms = self._reward_terms(forward_velocity, a)
-        reward = float(sum(terms.values()))
-        reason = self.termination_reason()
-        terminated = reason is not None
-        truncated = self._steps >= self.MAX_STEPS and not terminated
-        return self._observation(), reward, terminated, truncated, self._info(terms, reason)
 
 
 def stand_pd_action(

@@ -51,7 +51,6 @@ Verbose / Plots                                ``verbose`` / ``progress_bar``, :
 from __future__ import annotations
 
 import dataclasses
-import json
 import math
 import pathlib
 import pickle
@@ -65,7 +64,7 @@ import torch as th
 from torch.nn.utils import parameters_to_vector, vector_to_parameters
 
 from .parallel import BACKENDS, make_env_fn, make_evaluator
-from .results import _clean, _restore
+from .results import JsonRecord
 from .train import SHORT_MODE_STEPS, short_mode
 
 __all__ = [
@@ -345,7 +344,7 @@ def es_criterion_value(criterion: str, result: ESResult) -> float | None:
 
 # ============================================================================= result
 @dataclass
-class ESResult:
+class ESResult(JsonRecord):
     """What an ES run leaves behind: one record per generation, and the totals.
 
     Each entry of ``generations`` has ``generation`` (1-based), ``best_fitness`` (of all actors
@@ -368,6 +367,7 @@ class ESResult:
     returned_policy: str = ""
     options: dict = field(default_factory=dict)
     info: dict = field(default_factory=dict)
+    _KIND = "evolution-strategy result"
 
     def add_generation(self, record: dict) -> dict:
         record = dict(record)
@@ -417,30 +417,6 @@ class ESResult:
         if self.stop_reason:
             parts.append(f"stopped: {self.stop_reason}")
         return "; ".join(parts)
-
-    # ------------------------------------------------------------------ persistence
-    def to_dict(self) -> dict:
-        return _clean(asdict(self))
-
-    @classmethod
-    def from_dict(cls, data: dict) -> ESResult:
-        return cls(**_restore(data))
-
-    def save(self, path) -> pathlib.Path:
-        path = pathlib.Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text(json.dumps(self.to_dict(), indent=1))
-        return path
-
-    @classmethod
-    def load(cls, path) -> ESResult:
-        path = pathlib.Path(path)
-        if not path.is_file():
-            raise FileNotFoundError(f"No evolution-strategy result at {path}.")
-        try:
-            return cls.from_dict(json.loads(path.read_text()))
-        except (json.JSONDecodeError, TypeError) as exc:
-            raise ValueError(f"{path} is not an evolution-strategy result file ({exc}).") from exc
 
     def plot(self, ax=None, title: str | None = None):
         """The training-progress figure: best, mean and elite-mean fitness per generation, the

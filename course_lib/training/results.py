@@ -9,7 +9,7 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
-__all__ = ["TrainingResult", "moving_average"]
+__all__ = ["JsonRecord", "TrainingResult", "moving_average"]
 
 
 def moving_average(values, window: int) -> list[float]:
@@ -44,8 +44,37 @@ def _restore(x):
     return x
 
 
+class JsonRecord:
+    """JSON persistence for the result dataclasses (inf and NaN survive the round trip)."""
+
+    _KIND = "result"  # what the file holds, for error messages
+
+    def to_dict(self) -> dict:
+        return _clean(asdict(self))
+
+    @classmethod
+    def from_dict(cls, data: dict):
+        return cls(**_restore(data))
+
+    def save(self, path) -> pathlib.Path:
+        path = pathlib.Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps(self.to_dict(), indent=1))
+        return path
+
+    @classmethod
+    def load(cls, path):
+        path = pathlib.Path(path)
+        if not path.is_file():
+            raise FileNotFoundError(f"No {cls._KIND} at {path}.")
+        try:
+            return cls.from_dict(json.loads(path.read_text()))
+        except (json.JSONDecodeError, TypeError) as exc:
+            raise ValueError(f"{path} is not a {cls._KIND} file ({exc}).") from exc
+
+
 @dataclass
-class TrainingResult:
+class TrainingResult(JsonRecord):
     """Training history, in the words of the original's training statistics.
 
     Per episode: ``episode_rewards``, ``episode_steps``, ``average_rewards`` and
@@ -70,6 +99,7 @@ class TrainingResult:
     wall_time_s: float = 0.0
     stop_reason: str = ""
     info: dict = field(default_factory=dict)
+    _KIND = "training result"
 
     # -------------------------------------------------------------- recording
     def add_episode(self, reward: float, steps: int, total_steps: int, actor_loss=math.nan, critic_loss=math.nan):
@@ -112,30 +142,6 @@ class TrainingResult:
         if self.stop_reason:
             parts.append(f"stopped: {self.stop_reason}")
         return "; ".join(parts)
-
-    # -------------------------------------------------------------- persistence
-    def to_dict(self) -> dict:
-        return _clean(asdict(self))
-
-    @classmethod
-    def from_dict(cls, data: dict) -> TrainingResult:
-        return cls(**_restore(data))
-
-    def save(self, path) -> pathlib.Path:
-        path = pathlib.Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text(json.dumps(self.to_dict(), indent=1))
-        return path
-
-    @classmethod
-    def load(cls, path) -> TrainingResult:
-        path = pathlib.Path(path)
-        if not path.is_file():
-            raise FileNotFoundError(f"No training result at {path}.")
-        try:
-            return cls.from_dict(json.loads(path.read_text()))
-        except (json.JSONDecodeError, TypeError) as exc:
-            raise ValueError(f"{path} is not a training result file ({exc}).") from exc
 
     def plot(self, ax=None, title: str | None = None):
         """The training-progress figure (see :func:`course_lib.viz.plots.plot_training`)."""
