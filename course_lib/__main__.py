@@ -51,16 +51,16 @@ def _load_agent(lesson, agent_arg: str):
             return load_pretrained(lesson.pretrained)
         except PretrainedError as exc:
             raise SystemExit(f"error: {exc}") from None
-    if agent_arg == "untrained":
-        from .agents import build_agent
+    from .agents.builders import ALGORITHMS, agent_algorithm, build_agent, configure_loaded, load_config
 
-        return build_agent(lesson.algorithm, lesson.helpers.make_env(), seed=0)
-    from .agents.builders import ALGORITHMS, configure_loaded
+    if agent_arg == "untrained":
+        config = load_config(lesson.algorithm, lesson.env_id)
+        return build_agent(agent_algorithm(lesson.algorithm), lesson.helpers.make_env(), config=config, seed=0)
 
     path = pathlib.Path(agent_arg)
     if not path.is_file():
         raise SystemExit(f"error: --agent must be 'pretrained', 'untrained' or a saved agent .zip; {path} does not exist.")
-    model = ALGORITHMS[lesson.algorithm].load(path, device="cpu")
+    model = ALGORITHMS[agent_algorithm(lesson.algorithm)].load(path, device="cpu")
     return configure_loaded(model, getattr(model, "gradient_threshold", 1.0))
 
 
@@ -97,23 +97,28 @@ def cmd_evaluate(args) -> int:
 
 
 def cmd_train(args) -> int:
-    from .agents import build_agent, load_config
+    from .agents.builders import agent_algorithm, build_agent, load_config
     from .pretrained import library_versions, publish
-    from .training import Evaluator, TrainingOptions, short_mode, train
+    from .training import ESTrainingOptions, Evaluator, TrainingOptions, short_mode, train, train_es
 
     lesson = _lesson(args.lesson)
     config = load_config(lesson.algorithm, lesson.env_id)
-    if args.max_episodes:
-        config["training"]["max_episodes"] = args.max_episodes
-    options = TrainingOptions.from_dict(config["training"])
-    evaluator = Evaluator.from_dict(config["evaluator"]) if config.get("evaluator") else None
     env = lesson.helpers.make_env()
-    agent = build_agent(lesson.algorithm, env, config=config, seed=args.seed)
+    agent = build_agent(agent_algorithm(lesson.algorithm), env, config=config, seed=args.seed)
     run_dir = pathlib.Path(args.run_dir or f"runs/{lesson.pretrained}_seed{args.seed}")
     t0 = time.perf_counter()
-    result = train(
-        agent, options=options, evaluator=evaluator, checkpoint_dir=run_dir, resume=args.resume, progress_bar=not args.no_progress
-    )
+    if lesson.algorithm == "es_td3":  # the evolution-strategy loop over a population of TD3 actors
+        es = {**config["es"], "seed": args.seed, "progress_bar": not args.no_progress, "verbose": 1 if args.no_progress else 0}
+        if args.max_episodes:
+            es["max_generations"] = args.max_episodes
+        result = train_es(agent, lesson.env_id, ESTrainingOptions.from_dict(es), checkpoint_dir=run_dir, resume=args.resume)
+    else:
+        if args.max_episodes:
+            config["training"]["max_episodes"] = args.max_episodes
+        options = TrainingOptions.from_dict(config["training"])
+        evaluator = Evaluator.from_dict(config["evaluator"]) if config.get("evaluator") else None
+        progress = not args.no_progress
+        result = train(agent, options=options, evaluator=evaluator, checkpoint_dir=run_dir, resume=args.resume, progress_bar=progress)
     wall = time.perf_counter() - t0
     agent.save(run_dir / "final.zip")
     result.save(run_dir / "final.result.json")
@@ -133,12 +138,14 @@ def cmd_train(args) -> int:
         run_dir / "final.zip",
         {
             "lesson": lesson.name,
-            "algorithm": lesson.algorithm,
+            "algorithm": agent_algorithm(lesson.algorithm),
+            "method": lesson.algorithm,
             "env_id": lesson.env_id,
             "command": command,
             "seed": args.seed,
-            "episodes": result.episodes,
-            "steps": result.total_steps,
+            "episodes": getattr(result, "episodes", None),
+            "generations": getattr(result, "num_generations", None),
+            "steps": getattr(result, "total_steps", getattr(result, "total_env_steps", None)),
             "wall_time_s": round(result.wall_time_s, 1),
             "wall_time_this_run_s": round(wall, 1),
             "stop_reason": result.stop_reason,
@@ -171,7 +178,7 @@ def build_parser() -> argparse.ArgumentParser:
     common(p)
     p.add_argument("--resume", action="store_true", help="continue from the last checkpoint in the run directory")
     p.add_argument("--run-dir", help="checkpoint directory (default runs/<pretrained>_seed<seed>)")
-    p.add_argument("--max-episodes", type=int, help="override the config's maximum episodes")
+    p.add_argument("--max-episodes", type=int, help="override the config's maximum episodes (generations for ES-TD3)")
     p.add_argument(
         "--publish", action="store_true", help="if the agent passes the bar, copy it to pretrained/ and update the manifest"
     )

@@ -21,9 +21,16 @@ from stable_baselines3.common.noise import NormalActionNoise, OrnsteinUhlenbeckA
 from .gradients import apply_gradient_threshold, apply_learning_rates
 from .networks import SACPathPolicy, TD3PathPolicy
 
-__all__ = ["ALGORITHMS", "load_config", "build_agent", "configure_loaded", "action_half_range"]
+__all__ = ["ALGORITHMS", "agent_algorithm", "load_config", "build_agent", "configure_loaded", "action_half_range"]
 
 ALGORITHMS = {"td3": TD3, "ddpg": DDPG, "sac": SAC}
+#: Training methods whose agent is one of ALGORITHMS (the ES loop trains a TD3 agent).
+AGENT_OF_METHOD = {"es_td3": "td3"}
+
+
+def agent_algorithm(method: str) -> str:
+    """The SB3 algorithm behind a lesson's training method (``"es_td3"`` -> ``"td3"``)."""
+    return AGENT_OF_METHOD.get(method.lower(), method.lower())
 _POLICIES = {"td3": TD3PathPolicy, "ddpg": TD3PathPolicy, "sac": SACPathPolicy}
 _ACTION_UNIT_KEYS = ("target_policy_noise", "target_noise_clip")  # TD3 options given in action units
 

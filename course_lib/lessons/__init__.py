@@ -70,6 +70,21 @@ LESSONS: dict[str, Lesson] = {
         module="quadruped",
         published=False,  # no agent passes the bar yet: the notebook trains its own
     ),
+    "biped": Lesson(
+        name="biped",
+        title="Biped walking with an evolution strategy",
+        env_id="course_lib/BipedWalk-v0",
+        algorithm="es_td3",  # the ES loop over TD3 actors; the agent is an SB3 TD3
+        pretrained="biped_es_td3",
+        notebook="03_biped_es_td3.ipynb",
+        bar=Bar(
+            "mean greedy return >= 192 over 10 random resets, >= 250 on the best, no falls, "
+            "and at least 1.5 m of forward travel in every episode",
+            episodes=10,
+        ),
+        module="biped",
+        published=False,  # no agent passes the bar yet: the notebook trains its own
+    ),
     "watertank": Lesson(
         name="watertank",
         title="Reward generation for a water tank",

@@ -15,6 +15,9 @@ __all__ = [
     "plot_losses",
     "plot_reward_breakdown",
     "plot_gait",
+    "plot_es_progress",
+    "plot_cumulative_reward",
+    "plot_learning_curves",
 ]
 
 
@@ -101,6 +104,8 @@ def plot_lesson_run(lesson: str, run: dict):
         return plot_ball_path(run, KinovaBallBalanceEnv.PLATE_HALF_SIZE)
     if lesson == "quadruped":
         return plot_gait(run)
+    if lesson == "biped":
+        return plot_cumulative_reward(run)
     raise ValueError(f"No standard figure for lesson {lesson!r}.")
 
 
@@ -370,4 +375,115 @@ def plot_gait(run: dict, title: str | None = None):
         end = run.get("termination_reason") or "time limit"
         title = f"Gait: {travel:.2f} m forward in {t[-1] - t[0]:.2f} s (ended by {end})"
     height.set_title(title, fontsize=10)
+    return fig
+
+
+# ----------------------------------------------------------------------------------------------
+# Lesson 3: the walking biped (ES-TD3)
+# ----------------------------------------------------------------------------------------------
+
+_BIPED_TERMS = (
+    ("forward_velocity", "forward velocity v_x", "tab:green"),
+    ("lateral_penalty", "lateral penalty -3 y^2", "tab:brown"),
+    ("height_penalty", "height penalty -50 z_hat^2", "tab:orange"),
+    ("alive_bonus", "alive bonus 25 Ts/Tf", "tab:blue"),
+    ("control_penalty", "control penalty -0.02 sum u^2", "tab:purple"),
+)
+
+
+def plot_es_progress(result, title: str | None = None):
+    """An evolution-strategy run, generation by generation: what :meth:`ESResult.plot` draws
+    (top: best, mean and elite-mean fitness, their moving average, the TD3 actor's fitness) and
+    how the search distribution narrows (bottom: the mean standard deviation of the actor
+    parameters on a log scale, with the damping added to the variance, and a mark at each
+    generation whose elite took in the gradient-trained TD3 actor).
+
+    ``result`` is a :class:`~course_lib.training.ESResult`.
+    """
+    from matplotlib.ticker import MaxNLocator
+
+    fig, (top, bottom) = _two_rows()
+    result.plot(ax=top, title=title)
+    top.set_xlabel("")
+    x = np.arange(1, result.num_generations + 1)
+    if result.generations:
+        std = np.asarray(result.column("mean_std"), dtype=float)
+        bottom.plot(x, std, "o-", color="tab:blue", ms=3, lw=1.4, label="mean standard deviation", gid="mean_std")
+        damping = np.sqrt(np.asarray(result.column("damping"), dtype=float))
+        bottom.plot(x, damping, color="0.5", ls="--", lw=1, label="sqrt(damping): the noise floor", gid="damping")
+        chosen = np.asarray(result.column("rl_actor_in_elite"), dtype=bool)
+        if chosen.any():
+            bottom.plot(x[chosen], std[chosen], "*", color="tab:red", ms=9, label="TD3 actor in the elite", gid="rl_in_elite")
+        if np.all(std > 0) and np.all(damping > 0):
+            bottom.set_yscale("log")
+    bottom.set(xlabel="generation", ylabel="std of the actor\nparameters")
+    bottom.xaxis.set_major_locator(MaxNLocator(integer=True))  # generations are whole numbers
+    bottom.grid(True, alpha=0.3)
+    bottom.legend(loc="best", fontsize=8)
+    return fig
+
+
+def plot_cumulative_reward(run: dict, ax=None, title: str | None = None):
+    """The cumulative reward of one biped episode (the return so far) and each reward term's
+    running sum, with their signs, over time: which terms earn the return and which cost it.
+
+    ``run`` is a recorded episode of the lesson's ``simulate`` (``t``, ``reward`` and the terms
+    ``forward_velocity``, ``lateral_penalty``, ``height_penalty``, ``alive_bonus``,
+    ``control_penalty``; missing terms are left out).
+    """
+    own = ax is None
+    fig, ax = _axes(ax)
+    t = np.asarray(run["t"], dtype=float)[1:]  # the reward of step k arrives at t[k + 1]
+    reward = np.asarray(run["reward"], dtype=float)
+    for term, label, colour in _BIPED_TERMS:
+        if term in run:
+            ax.plot(t, np.cumsum(np.asarray(run[term], dtype=float)), color=colour, lw=1.3, label=label, gid=term)
+    ax.plot(t, np.cumsum(reward), color="k", lw=2.2, label="cumulative reward", gid="return")
+    ax.axhline(0.0, color="0.5", lw=0.8)
+    ax.set(xlabel="time (s)", ylabel="sum so far")
+    ax.grid(True, alpha=0.3)
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, borderaxespad=0.0)
+    if title is None:
+        end = run.get("termination_reason") or "time limit"
+        title = f"Cumulative reward {float(np.sum(reward)):.2f} over {len(t)} steps (ended by {end})"
+    ax.set_title(title, fontsize=10)
+    if own:
+        fig.set_layout_engine("constrained")  # room for the legend outside the axes
+    return fig
+
+
+def plot_learning_curves(results, ax=None, title: str | None = None):
+    """Several training runs on the same axes, against environment steps.
+
+    ``results`` maps a label to an :class:`~course_lib.training.ESResult` or a
+    :class:`~course_lib.training.TrainingResult`. An evolution-strategy run is drawn as its
+    generation reward (the best fitness of each generation, markers) and its moving average,
+    at the env steps used by the end of that generation (``total_env_steps``); a gradient run
+    as its episode rewards (faint), their moving average and, if any, its evaluation
+    statistic, at the env steps by the end of each episode (``total_steps_at_episode``).
+    Both count every step taken in the environment, so the x-axis compares the same budget.
+    """
+    own = ax is None
+    fig, ax = _axes(ax)
+    for i, (label, result) in enumerate(dict(results).items()):
+        colour = f"C{i}"
+        if hasattr(result, "generations"):  # ESResult
+            x = np.asarray(result.column("total_env_steps"), dtype=float)
+            ax.plot(x, result.best_fitnesses, "o", color=colour, ms=3.5, alpha=0.6, label=f"{label}: generation reward (best)")
+            ax.plot(x, result.average_rewards, color=colour, lw=2, label=f"{label}: average ({result.window} generations)")
+        elif hasattr(result, "total_steps_at_episode"):  # TrainingResult
+            x = np.asarray(result.total_steps_at_episode, dtype=float)
+            ax.plot(x, result.episode_rewards, color=colour, lw=0.8, alpha=0.35, label=f"{label}: episode reward")
+            ax.plot(x, result.average_rewards, color=colour, lw=2, label=f"{label}: average ({result.window} episodes)")
+            if result.evaluation_statistics:
+                steps = [result.total_steps_at_episode[e - 1] for e in result.evaluation_episodes]
+                ax.plot(steps, result.evaluation_statistics, "s--", color=colour, ms=5, label=f"{label}: evaluation statistic")
+        else:
+            raise TypeError(f"{label!r}: expected an ESResult or a TrainingResult, got {type(result).__name__}.")
+    ax.set(xlabel="environment steps", ylabel="episode reward")
+    ax.grid(True, alpha=0.3)
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, borderaxespad=0.0)
+    ax.set_title(title or "Learning curves against environment steps", fontsize=10)
+    if own:
+        fig.set_layout_engine("constrained")  # room for the legend outside the axes
     return fig

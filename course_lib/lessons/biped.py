@@ -1,0 +1,264 @@
+"""Lesson 3 helpers: greedy rollouts of the walking biped, its success bar and the ES-vs-TD3 runs."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import gymnasium as gym
+import numpy as np
+
+from ..envs.biped import JOINTS, BipedWalkEnv, leg_angles, stand_pd_action
+from .ball_balance import fix_random_streams, restore_random_streams, show_3d
+
+__all__ = [
+    "ENV_ID",
+    "PRETRAINED",
+    "BAR_MEAN_RETURN",
+    "BAR_BEST_RETURN",
+    "BAR_TRAVEL",
+    "OBSERVATION_NAMES",
+    "ACTION_NAMES",
+    "REWARD_TERMS",
+    "SHORT_ES_OVERRIDES",
+    "TD3_EXPLORATION",
+    "make_env",
+    "simulate",
+    "evaluate",
+    "StandingController",
+    "trajectory_of",
+    "record_episode",
+    "es_options_for_run",
+    "td3_config",
+    "td3_options",
+    "show_3d",
+    "fix_random_streams",
+    "restore_random_streams",
+]
+
+ENV_ID = "course_lib/BipedWalk-v0"
+PRETRAINED = "biped_es_td3"  # the published agent's name (pretrained/manifest.json)
+BAR_MEAN_RETURN = 192.0  # the original's simulated parallel-trained agent earns 192.8 in one episode
+BAR_BEST_RETURN = 250.0  # the original's stop value (a generation reward of 250)
+BAR_TRAVEL = 1.5  # m forward in 10 s, in every episode: the reward must come from walking
+
+#: One name per entry of the 29-element observation (the table of ``BipedWalkEnv``), in order.
+OBSERVATION_NAMES = (
+    "torso_y", "torso_z",
+    "torso_vx", "torso_vy", "torso_vz",
+    "yaw", "pitch", "roll",
+    "yaw_rate", "pitch_rate", "roll_rate",
+    *(f"{joint}_angle" for joint in JOINTS),
+    *(f"{joint}_velocity" for joint in JOINTS),
+    *(f"{joint}_prev" for joint in JOINTS),
+)  # fmt: skip
+ACTION_NAMES = JOINTS  # normalised torques: left_ankle, left_knee, left_hip, right_ankle, ...
+#: The reward terms the env reports in ``info`` (with their signs: they sum to the reward).
+REWARD_TERMS = ("forward_velocity", "lateral_penalty", "height_penalty", "alive_bonus", "control_penalty")
+_ANGLES = slice(11, 17)  # joint angles in the observation
+_VELOCITIES = slice(17, 23)  # joint velocities in the observation
+_PREVIOUS_ACTION = slice(23, 29)
+
+#: What the notebook's short mode (``COURSE_SHORT=1``) changes in the config's ES options: two
+#: tiny generations in this process. ``train_es`` then also shortens the episodes itself.
+SHORT_ES_OVERRIDES = {
+    "population_size": 4,
+    "max_generations": 2,
+    "train_epochs": 1,
+    "max_steps_per_episode": 100,
+    "parallel_backend": "none",
+}
+#: Exploration noise of the plain TD3 baseline (the ES run needs none: its population explores).
+#: Gaussian with a standard deviation of 0.1 action units, TD3's own choice (Fujimoto et al., 2018).
+TD3_EXPLORATION = {"type": "gaussian", "std": 0.1}
+
+
+def make_env(**kwargs) -> gym.Env:
+    return gym.make(ENV_ID, **kwargs)
+
+
+def simulate(agent, env: gym.Env | None = None, seed: int | None = 0, record_qpos: bool = False) -> dict:
+    """One greedy episode. Arrays over steps: ``t``, ``obs``, ``action``, ``reward``, the reward
+    terms (:data:`REWARD_TERMS`), ``torso_position``, ``torso_rpy``; and ``return``, ``steps``,
+    ``fell`` (terminated early), ``termination_reason``, ``travel`` (forward distance, m) and,
+    if asked, ``qpos``. Rows of ``t``, ``obs``, ``torso_*`` and ``qpos`` are states (the reset's
+    first); those of ``action``, ``reward`` and the terms are steps."""
+    env = env or make_env()
+    obs, info = env.reset(seed=seed)
+    u = env.unwrapped
+    rec = {"t": [info["time"]], "obs": [obs], "torso_position": [info["torso_position"]]}
+    rec.update(torso_rpy=[info["torso_orientation_rpy"]], action=[], reward=[], **{k: [] for k in REWARD_TERMS})
+    rec["qpos"] = [u.data.qpos.copy()] if record_qpos else []
+    terminated = truncated = False
+    while not (terminated or truncated):
+        action, _ = agent.predict(obs, deterministic=True)
+        obs, reward, terminated, truncated, info = env.step(action)
+        for key, value in (("t", info["time"]), ("obs", obs), ("action", action), ("reward", reward)):
+            rec[key].append(value)
+        rec["torso_position"].append(info["torso_position"]), rec["torso_rpy"].append(info["torso_orientation_rpy"])
+        for term in REWARD_TERMS:
+            rec[term].append(info[term])
+        if record_qpos:
+            rec["qpos"].append(u.data.qpos.copy())
+    out = {k: np.asarray(v, dtype=float) for k, v in rec.items() if k != "qpos" or record_qpos}
+    out["action"] = out["action"].reshape(-1, len(ACTION_NAMES))
+    out.update(
+        {
+            "return": float(np.sum(rec["reward"])),
+            "steps": len(rec["reward"]),
+            "fell": bool(terminated),
+            "termination_reason": info.get("termination_reason"),
+            "travel": float(out["torso_position"][-1][0] - out["torso_position"][0][0]),
+        }
+    )
+    return out
+
+
+def evaluate(agent, episodes: int = 10, seed: int = 0) -> dict:
+    """The lesson's bar: mean greedy return >= 192 and best >= 250 over ``episodes`` random
+    resets (seeds ``seed, seed + 1, ...``), no falls, and at least 1.5 m forward in every one."""
+    env = make_env()
+    try:
+        runs = [simulate(agent, env=env, seed=seed + i) for i in range(episodes)]
+    finally:
+        env.close()
+    returns = [r["return"] for r in runs]
+    travel = [r["travel"] for r in runs]
+    falls = int(sum(r["fell"] for r in runs))
+    passed = (
+        float(np.mean(returns)) >= BAR_MEAN_RETURN
+        and max(returns) >= BAR_BEST_RETURN
+        and falls == 0
+        and min(travel) >= BAR_TRAVEL
+    )
+    return {
+        "passed": bool(passed),
+        "episodes": episodes,
+        "mean_return": float(np.mean(returns)),
+        "best_return": float(max(returns)),
+        "falls": falls,
+        "min_travel_m": float(min(travel)),
+        "returns": returns,
+        "travel_m": travel,
+        "termination_reasons": [r["termination_reason"] for r in runs],
+    }
+
+
+class StandingController:
+    """The env's ``stand_pd_action(env, kp=10, kd=0.05)`` as an agent: holds the episode's standing
+    pose, walks nowhere.
+
+    It works from the observation alone (joint angles and velocities times their normalisation
+    constants), so it runs on any copy of the env, e.g. inside :func:`evaluate`. The pose to hold
+    is the one the episode starts in (the env's ``stand_angles``, which a random reset changes):
+    the controller takes it from the first observation of each episode, the one whose previous
+    action is all zeros. Before it has seen one it holds the feet-together pose.
+    """
+
+    TORQUE_LIMIT = BipedWalkEnv.TORQUE_LIMIT  # stand_pd_action reads this and the three below
+
+    def __init__(self, kp: float = 10.0, kd: float = 0.05):
+        self.kp, self.kd = float(kp), float(kd)
+        one_leg = leg_angles(0.0, BipedWalkEnv.HIP_HEIGHT, BipedWalkEnv.THIGH_LENGTH, BipedWalkEnv.SHANK_LENGTH)
+        self.stand_angles = np.array([*one_leg, *one_leg])
+        self.joint_angles = self.joint_velocities = np.zeros(len(JOINTS))
+
+    def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
+        obs = np.asarray(observation, dtype=float).reshape(-1)
+        self.joint_angles = obs[_ANGLES] * BipedWalkEnv.JOINT_ANGLE_SCALE
+        self.joint_velocities = obs[_VELOCITIES] * BipedWalkEnv.JOINT_VELOCITY_SCALE
+        if not np.any(obs[_PREVIOUS_ACTION]):  # a reset: the robot rests in this episode's pose
+            self.stand_angles = self.joint_angles.copy()
+        return stand_pd_action(self, kp=self.kp, kd=self.kd), None
+
+
+# ----------------------------------------------------------------------------------------------
+# Recordings for the 3-D viewers
+# ----------------------------------------------------------------------------------------------
+
+
+def trajectory_of(run: dict, model):
+    """A :class:`~course_lib.viz.recording.Trajectory` of a :func:`simulate` run (with ``record_qpos=True``).
+
+    Row 0 is the state after the reset, row ``k + 1`` the state after step ``k``. Series:
+    ``obs/<name>`` for each of the 29 observations (:data:`OBSERVATION_NAMES`),
+    ``action/<joint>`` for the 6 normalised torques, ``reward/<term>`` for each of
+    :data:`REWARD_TERMS` and ``reward/total``, ``torso/roll``, ``torso/pitch``, ``torso/yaw``
+    (rad) and ``torso/x``, ``torso/y``, ``torso/z`` (m). What step ``k`` did is stored on row
+    ``k + 1``; row 0 holds NaN there. Path ``torso``: the torso's centre, one point per row.
+    """
+    from ..viz.recording import Trajectory
+
+    if "qpos" not in run:
+        raise ValueError("the run has no qpos: record it with simulate(..., record_qpos=True) or use record_episode().")
+    obs = np.asarray(run["obs"], dtype=float)
+    if obs.ndim != 2 or obs.shape[1] != len(OBSERVATION_NAMES):
+        raise ValueError(f"expected {len(OBSERVATION_NAMES)} observations per step, got shape {obs.shape}.")
+
+    def after_step(values) -> np.ndarray:  # one row per step -> one row per state, NaN first
+        values = np.asarray(values, dtype=float)
+        return np.concatenate([np.full((1, *values.shape[1:]), np.nan), values])
+
+    series = {f"obs/{name}": obs[:, i] for i, name in enumerate(OBSERVATION_NAMES)}
+    actions = after_step(np.asarray(run["action"], dtype=float).reshape(-1, len(ACTION_NAMES)))
+    series.update({f"action/{name}": actions[:, i] for i, name in enumerate(ACTION_NAMES)})
+    series.update({f"reward/{term}": after_step(run[term]) for term in REWARD_TERMS})
+    series["reward/total"] = after_step(run["reward"])
+    rpy = np.asarray(run["torso_rpy"], dtype=float)
+    series.update({f"torso/{name}": rpy[:, i] for i, name in enumerate(("roll", "pitch", "yaw"))})
+    xyz = np.asarray(run["torso_position"], dtype=float)
+    series.update({f"torso/{name}": xyz[:, i] for i, name in enumerate("xyz")})
+    trajectory = Trajectory(times=run["t"], qpos=run["qpos"], series=series)
+    trajectory.add_body_path(model, "torso")
+    return trajectory
+
+
+def record_episode(agent, env: gym.Env | None = None, seed: int | None = 0):
+    """One greedy episode, as :func:`simulate` records it and as a Trajectory for the viewers.
+
+    Returns ``(run, trajectory)``, ready for ``show_3d(env.unwrapped.model, trajectory)`` and
+    ``log_episode(env.unwrapped.model, trajectory, path)``.
+    """
+    env = env or make_env()
+    run = simulate(agent, env=env, seed=seed, record_qpos=True)
+    return run, trajectory_of(run, env.unwrapped.model)
+
+
+# ----------------------------------------------------------------------------------------------
+# Training runs: the ES options of this run, and the plain TD3 baseline
+# ----------------------------------------------------------------------------------------------
+
+
+def es_options_for_run(options, short: bool | None = None):
+    """``options`` as this run uses them: with :data:`SHORT_ES_OVERRIDES` in short mode
+    (``COURSE_SHORT=1``, or ``short=True``), unchanged otherwise."""
+    from ..training import short_mode
+
+    if short is None:
+        short = short_mode()
+    return dataclasses.replace(options, **SHORT_ES_OVERRIDES) if short else options
+
+
+def td3_config() -> dict:
+    """The agent config of the plain TD3 baseline: the ES-TD3 entry of ``configs/es_td3.yaml``
+    (same networks and TD3 settings) plus Gaussian exploration noise (:data:`TD3_EXPLORATION`)."""
+    from ..agents import load_config
+
+    config = load_config("es_td3", ENV_ID)
+    config.pop("es", None)
+    config["exploration"] = dict(TD3_EXPLORATION)
+    return config
+
+
+def td3_options(env_steps: int, max_steps_per_episode: int = BipedWalkEnv.MAX_STEPS, window: int = 10):
+    """``TrainingOptions`` that train the TD3 baseline for about ``env_steps`` environment steps
+    (stop criterion ``GlobalStepCount``: it stops at the first episode end past the budget)."""
+    from ..training import TrainingOptions
+
+    env_steps = max(1, int(env_steps))
+    return TrainingOptions(
+        max_episodes=env_steps,  # never the limit: every episode takes at least one step
+        max_steps_per_episode=int(max_steps_per_episode),
+        score_averaging_window_length=int(window),
+        stop_training_criteria="GlobalStepCount",
+        stop_training_value=float(env_steps),
+    )
