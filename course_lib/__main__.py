@@ -118,7 +118,9 @@ def cmd_train(args) -> int:
         options = TrainingOptions.from_dict(config["training"])
         evaluator = Evaluator.from_dict(config["evaluator"]) if config.get("evaluator") else None
         progress = not args.no_progress
-        result = train(agent, options=options, evaluator=evaluator, checkpoint_dir=run_dir, resume=args.resume, progress_bar=progress)
+        result = train(
+            agent, options=options, evaluator=evaluator, checkpoint_dir=run_dir, resume=args.resume, progress_bar=progress
+        )
     wall = time.perf_counter() - t0
     agent.save(run_dir / "final.zip")
     result.save(run_dir / "final.result.json")
