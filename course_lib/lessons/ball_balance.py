@@ -5,6 +5,8 @@ from __future__ import annotations
 import gymnasium as gym
 import numpy as np
 
+from .common import episode_series, fix_random_streams, restore_random_streams, show_3d
+
 __all__ = [
     "ENV_ID",
     "BAR_RETURN",
@@ -155,21 +157,7 @@ def trajectory_of(run: dict, model):
     """
     from ..viz.recording import Trajectory
 
-    if "qpos" not in run:
-        raise ValueError("the run has no qpos: record it with simulate(..., record_qpos=True) or use record_episode().")
-    obs = np.asarray(run["obs"], dtype=float)
-    if obs.shape[1] != len(OBSERVATION_NAMES):
-        raise ValueError(f"expected {len(OBSERVATION_NAMES)} observations per step, got {obs.shape[1]}.")
-
-    def after_step(values) -> np.ndarray:  # one row per step -> one row per state, NaN first
-        values = np.asarray(values, dtype=float)
-        return np.concatenate([np.full((1, *values.shape[1:]), np.nan), values])
-
-    series = {f"obs/{name}": obs[:, i] for i, name in enumerate(OBSERVATION_NAMES)}
-    actions = after_step(np.asarray(run["action"], dtype=float).reshape(-1, len(ACTION_NAMES)))
-    series.update({f"action/{name}": actions[:, i] for i, name in enumerate(ACTION_NAMES)})
-    series.update({f"reward/{term}": after_step(run[term]) for term in REWARD_TERMS})
-    series["reward/total"] = after_step(run["reward"])
+    series = episode_series(run, OBSERVATION_NAMES, ACTION_NAMES, REWARD_TERMS)
     angles = np.asarray(run["plate_angles"], dtype=float)
     series.update({f"plate/{name}": angles[:, i] for i, name in enumerate(("roll", "pitch", "yaw"))})
     xy = np.asarray(run["ball_xy"], dtype=float)
@@ -189,27 +177,6 @@ def record_episode(agent, env: gym.Env | None = None, seed: int | None = 0, ball
     env = env or make_env()
     run = simulate(agent, env=env, seed=seed, ball_position=ball_position, record_qpos=True)
     return run, trajectory_of(run, env.unwrapped.model)
-
-
-def show_3d(model, trajectory, html_path=None, live: bool = False, height: int = 420):
-    """Replay ``trajectory`` in a meshcat scene; optionally write it as a self-contained HTML file.
-
-    Returns a display object for a notebook cell: the scene embedded as static HTML (no server, no
-    internet), or with ``live=True`` the live viewer (an iframe onto a local meshcat server). Never
-    waits for a browser. When meshcat is missing or its server cannot start, prints why and
-    returns ``None`` (the HTML file is still written when it can be).
-    """
-    from ..viz.meshcat_viz import MeshcatScene, ViewerUnavailable, try_show
-
-    try:
-        scene = MeshcatScene(model)
-        scene.replay(trajectory)
-        if html_path is not None:
-            print(f"3-D replay written to {scene.to_html(html_path)} (opens offline in any browser)")
-    except ViewerUnavailable as exc:
-        print(f"3-D view not shown: {exc}")
-        return None
-    return try_show(scene, height=height, static=not live)
 
 
 def plate_closeup(
@@ -235,34 +202,3 @@ def plate_closeup(
 # ----------------------------------------------------------------------------------------------
 
 
-def fix_random_streams(seed: int = 0) -> dict:
-    """Seed Python's ``random``, NumPy's global generator and PyTorch; return their previous states.
-
-    Pass the returned dict to :func:`restore_random_streams` to continue as if the streams had
-    never been fixed (the notebook does this at its end). Environments and SB3 agents keep their
-    own generators: they are seeded by ``env.reset(seed=...)`` and ``build_agent(..., seed=...)``.
-    """
-    import random
-
-    import torch
-
-    state = {"python": random.getstate(), "numpy": np.random.get_state(), "torch": torch.get_rng_state()}
-    if torch.cuda.is_available():
-        state["cuda"] = torch.cuda.get_rng_state_all()
-    random.seed(seed)
-    np.random.seed(seed)
-    torch.manual_seed(seed)  # also seeds every CUDA device
-    return state
-
-
-def restore_random_streams(state: dict) -> None:
-    """Put the streams back where :func:`fix_random_streams` found them."""
-    import random
-
-    import torch
-
-    random.setstate(state["python"])
-    np.random.set_state(state["numpy"])
-    torch.set_rng_state(state["torch"])
-    if "cuda" in state and torch.cuda.is_available():
-        torch.cuda.set_rng_state_all(state["cuda"])

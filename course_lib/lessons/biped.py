@@ -8,7 +8,7 @@ import gymnasium as gym
 import numpy as np
 
 from ..envs.biped import JOINTS, BipedWalkEnv, leg_angles, stand_pd_action
-from .ball_balance import fix_random_streams, restore_random_streams, show_3d
+from .common import fix_random_streams, legged_trajectory, restore_random_streams, show_3d, simulate_legged
 
 __all__ = [
     "ENV_ID",
@@ -82,35 +82,7 @@ def simulate(agent, env: gym.Env | None = None, seed: int | None = 0, record_qpo
     ``fell`` (terminated early), ``termination_reason``, ``travel`` (forward distance, m) and,
     if asked, ``qpos``. Rows of ``t``, ``obs``, ``torso_*`` and ``qpos`` are states (the reset's
     first); those of ``action``, ``reward`` and the terms are steps."""
-    env = env or make_env()
-    obs, info = env.reset(seed=seed)
-    u = env.unwrapped
-    rec = {"t": [info["time"]], "obs": [obs], "torso_position": [info["torso_position"]]}
-    rec.update(torso_rpy=[info["torso_orientation_rpy"]], action=[], reward=[], **{k: [] for k in REWARD_TERMS})
-    rec["qpos"] = [u.data.qpos.copy()] if record_qpos else []
-    terminated = truncated = False
-    while not (terminated or truncated):
-        action, _ = agent.predict(obs, deterministic=True)
-        obs, reward, terminated, truncated, info = env.step(action)
-        for key, value in (("t", info["time"]), ("obs", obs), ("action", action), ("reward", reward)):
-            rec[key].append(value)
-        rec["torso_position"].append(info["torso_position"]), rec["torso_rpy"].append(info["torso_orientation_rpy"])
-        for term in REWARD_TERMS:
-            rec[term].append(info[term])
-        if record_qpos:
-            rec["qpos"].append(u.data.qpos.copy())
-    out = {k: np.asarray(v, dtype=float) for k, v in rec.items() if k != "qpos" or record_qpos}
-    out["action"] = out["action"].reshape(-1, len(ACTION_NAMES))
-    out.update(
-        {
-            "return": float(np.sum(rec["reward"])),
-            "steps": len(rec["reward"]),
-            "fell": bool(terminated),
-            "termination_reason": info.get("termination_reason"),
-            "travel": float(out["torso_position"][-1][0] - out["torso_position"][0][0]),
-        }
-    )
-    return out
+    return simulate_legged(agent, env or make_env(), seed, record_qpos, REWARD_TERMS, len(ACTION_NAMES))
 
 
 def evaluate(agent, episodes: int = 10, seed: int = 0) -> dict:
@@ -186,30 +158,7 @@ def trajectory_of(run: dict, model):
     (rad) and ``torso/x``, ``torso/y``, ``torso/z`` (m). What step ``k`` did is stored on row
     ``k + 1``; row 0 holds NaN there. Path ``torso``: the torso's centre, one point per row.
     """
-    from ..viz.recording import Trajectory
-
-    if "qpos" not in run:
-        raise ValueError("the run has no qpos: record it with simulate(..., record_qpos=True) or use record_episode().")
-    obs = np.asarray(run["obs"], dtype=float)
-    if obs.ndim != 2 or obs.shape[1] != len(OBSERVATION_NAMES):
-        raise ValueError(f"expected {len(OBSERVATION_NAMES)} observations per step, got shape {obs.shape}.")
-
-    def after_step(values) -> np.ndarray:  # one row per step -> one row per state, NaN first
-        values = np.asarray(values, dtype=float)
-        return np.concatenate([np.full((1, *values.shape[1:]), np.nan), values])
-
-    series = {f"obs/{name}": obs[:, i] for i, name in enumerate(OBSERVATION_NAMES)}
-    actions = after_step(np.asarray(run["action"], dtype=float).reshape(-1, len(ACTION_NAMES)))
-    series.update({f"action/{name}": actions[:, i] for i, name in enumerate(ACTION_NAMES)})
-    series.update({f"reward/{term}": after_step(run[term]) for term in REWARD_TERMS})
-    series["reward/total"] = after_step(run["reward"])
-    rpy = np.asarray(run["torso_rpy"], dtype=float)
-    series.update({f"torso/{name}": rpy[:, i] for i, name in enumerate(("roll", "pitch", "yaw"))})
-    xyz = np.asarray(run["torso_position"], dtype=float)
-    series.update({f"torso/{name}": xyz[:, i] for i, name in enumerate("xyz")})
-    trajectory = Trajectory(times=run["t"], qpos=run["qpos"], series=series)
-    trajectory.add_body_path(model, "torso")
-    return trajectory
+    return legged_trajectory(run, model, OBSERVATION_NAMES, ACTION_NAMES, REWARD_TERMS)
 
 
 def record_episode(agent, env: gym.Env | None = None, seed: int | None = 0):

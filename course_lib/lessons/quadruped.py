@@ -9,7 +9,7 @@ import gymnasium as gym
 import numpy as np
 
 from ..envs.quadruped import JOINTS, LEGS, QuadrupedWalkEnv, stand_pd_action
-from .ball_balance import fix_random_streams, restore_random_streams, show_3d
+from .common import fix_random_streams, legged_trajectory, restore_random_streams, show_3d, simulate_legged
 
 __all__ = [
     "ENV_ID",
@@ -63,42 +63,7 @@ def simulate(agent, env: gym.Env | None = None, seed: int | None = 0, record_qpo
     """One greedy episode. Arrays over steps: ``t``, ``obs``, ``action``, ``reward``, the reward
     terms, ``torso_position``, ``torso_rpy``; and ``return``, ``steps``, ``fell``,
     ``termination_reason``, ``travel`` (forward distance, m) and, if asked, ``qpos``."""
-    env = env or make_env()
-    obs, info = env.reset(seed=seed)
-    u = env.unwrapped
-    rec = {
-        "t": [info["time"]],
-        "obs": [obs],
-        "torso_position": [info["torso_position"]],
-        "torso_rpy": [info["torso_orientation_rpy"]],
-    }
-    rec.update({k: [] for k in ("action", "reward", "terms")})
-    qpos = [u.data.qpos.copy()] if record_qpos else []
-    terminated = truncated = False
-    while not (terminated or truncated):
-        action, _ = agent.predict(obs, deterministic=True)
-        obs, reward, terminated, truncated, info = env.step(action)
-        rec["t"].append(info["time"]), rec["obs"].append(obs), rec["action"].append(action), rec["reward"].append(reward)
-        rec["torso_position"].append(info["torso_position"]), rec["torso_rpy"].append(info["torso_orientation_rpy"])
-        rec["terms"].append({k: info[k] for k in REWARD_TERMS})
-        if record_qpos:
-            qpos.append(u.data.qpos.copy())
-    out = {k: np.asarray(v) for k, v in rec.items() if k != "terms"}
-    for name in rec["terms"][0] if rec["terms"] else []:
-        out[name] = np.array([row[name] for row in rec["terms"]])
-    if record_qpos:
-        out["qpos"] = np.array(qpos)
-    travel = float(out["torso_position"][-1][0] - out["torso_position"][0][0])
-    out.update(
-        {
-            "return": float(np.sum(rec["reward"])),
-            "steps": len(rec["reward"]),
-            "fell": bool(terminated),
-            "termination_reason": info.get("termination_reason"),
-            "travel": travel,
-        }
-    )
-    return out
+    return simulate_legged(agent, env or make_env(), seed, record_qpos, REWARD_TERMS, len(ACTION_NAMES))
 
 
 def evaluate(agent, episodes: int = 10, seed: int = 0) -> dict:
@@ -180,31 +145,7 @@ def trajectory_of(run: dict, model):
     action, its reward) is stored on row ``k + 1``, with the state it led to; row 0 holds NaN
     there. Path ``torso``: the torso's centre in the world frame, one point per row.
     """
-    from ..viz.recording import Trajectory
-
-    if "qpos" not in run:
-        raise ValueError("the run has no qpos: record it with simulate(..., record_qpos=True) or use record_episode().")
-    obs = np.asarray(run["obs"], dtype=float)
-    if obs.ndim != 2 or obs.shape[1] != len(OBSERVATION_NAMES):
-        raise ValueError(f"expected {len(OBSERVATION_NAMES)} observations per step, got shape {obs.shape}.")
-
-    def after_step(values) -> np.ndarray:  # one row per step -> one row per state, NaN first
-        values = np.asarray(values, dtype=float)
-        return np.concatenate([np.full((1, *values.shape[1:]), np.nan), values])
-
-    series = {f"obs/{name}": obs[:, i] for i, name in enumerate(OBSERVATION_NAMES)}
-    actions = after_step(np.asarray(run["action"], dtype=float).reshape(-1, len(ACTION_NAMES)))
-    series.update({f"action/{name}": actions[:, i] for i, name in enumerate(ACTION_NAMES)})
-    steps = len(run["reward"])
-    series.update({f"reward/{term}": after_step(run.get(term, np.zeros(steps))) for term in REWARD_TERMS})
-    series["reward/total"] = after_step(run["reward"])
-    rpy = np.asarray(run["torso_rpy"], dtype=float)
-    series.update({f"torso/{name}": rpy[:, i] for i, name in enumerate(("roll", "pitch", "yaw"))})
-    xyz = np.asarray(run["torso_position"], dtype=float)
-    series.update({f"torso/{name}": xyz[:, i] for i, name in enumerate("xyz")})
-    trajectory = Trajectory(times=run["t"], qpos=run["qpos"], series=series)
-    trajectory.add_body_path(model, "torso")
-    return trajectory
+    return legged_trajectory(run, model, OBSERVATION_NAMES, ACTION_NAMES, REWARD_TERMS)
 
 
 def record_episode(agent, env: gym.Env | None = None, seed: int | None = 0):
