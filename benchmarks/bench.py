@@ -14,7 +14,7 @@ It writes ``benchmarks/README.md`` (or ``--output``) and prints the results. Run
 repository root::
 
     python benchmarks/bench.py                                # full run, 1-2 minutes
-    python benchmarks/bench.py --quick --output /tmp/bench.md  # smoke run, under 20 s
+    python benchmarks/bench.py --quick --output bench_quick.md  # smoke run, under 20 s
 
 These are reports, not tests: nothing is asserted about the speeds.
 """
@@ -389,7 +389,7 @@ Run it from the repository root:
 
 ```bash
 python benchmarks/bench.py                                 # full run, 1-2 minutes: rewrites this file
-python benchmarks/bench.py --quick --output /tmp/bench.md  # smoke run, under 20 s
+python benchmarks/bench.py --quick --output bench_quick.md  # smoke run, under 20 s
 ```
 
 The numbers are rates measured in one run on one machine (the best of a few repeats); other
