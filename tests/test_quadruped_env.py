@@ -16,7 +16,7 @@ STAND_HEIGHT = 2 * L * math.cos(0.8234) + FOOT_RADIUS  # 0.50081 m
 
 @pytest.fixture(scope="module")
 def env():
-    e = QuadrupedWalkEnv()
+    e = QuadrupedWalkEnv(stance_feedforward=False)
     yield e
     e.close()
 
@@ -286,7 +286,7 @@ def test_no_rule_holds_inside_the_bounds(env):
 
 
 def test_zero_torque_collapses_but_the_pd_controller_stands():
-    e = QuadrupedWalkEnv()
+    e = QuadrupedWalkEnv(stance_feedforward=False)
     e.reset(seed=0)
     for _ in range(40):
         _, _, term, _, info = e.step(np.zeros(8))
@@ -310,7 +310,7 @@ def test_zero_torque_collapses_but_the_pd_controller_stands():
 
 
 def test_truncation_after_400_steps():
-    e = QuadrupedWalkEnv()
+    e = QuadrupedWalkEnv(stance_feedforward=False)
     e.reset(seed=0, options=_exact(e))
     e._steps = 399  # skip ahead; the limit is the env's own, not only the registry's
     _, _, terminated, truncated, _ = e.step(np.zeros(8))
@@ -320,7 +320,7 @@ def test_truncation_after_400_steps():
 # ---------------------------------------------------------------------------- API
 def test_determinism_under_a_seed():
     def rollout(seed):
-        e = QuadrupedWalkEnv()
+        e = QuadrupedWalkEnv(stance_feedforward=False)
         obs, _ = e.reset(seed=seed)
         rng = np.random.default_rng(seed)
         out = [obs]
@@ -334,8 +334,8 @@ def test_determinism_under_a_seed():
 
 
 def test_env_checkers():
-    check_env(QuadrupedWalkEnv(), skip_render_check=True)
-    sb3_check_env(QuadrupedWalkEnv(), warn=True)
+    check_env(QuadrupedWalkEnv(stance_feedforward=False), skip_render_check=True)
+    sb3_check_env(QuadrupedWalkEnv(stance_feedforward=False), warn=True)
 
 
 @pytest.mark.parametrize(
@@ -356,7 +356,7 @@ def test_bad_actions_raise(env, action, match):
 
 
 def test_bad_reset_options_and_arguments():
-    e = QuadrupedWalkEnv()
+    e = QuadrupedWalkEnv(stance_feedforward=False)
     with pytest.raises(ValueError, match="joint_angles"):
         e.reset(options={"joint_angles": [0.0] * 7})
     with pytest.raises(ValueError, match="joint ranges"):
@@ -364,7 +364,7 @@ def test_bad_reset_options_and_arguments():
     with pytest.raises(ValueError, match="joint_velocities"):
         e.reset(options={"joint_velocities": [math.inf] * 8})
     with pytest.raises(ValueError, match="render_mode"):
-        QuadrupedWalkEnv(render_mode="human")
+        QuadrupedWalkEnv(render_mode="human", stance_feedforward=False)
 
 
 def test_headless_rgb_render():
@@ -376,3 +376,29 @@ def test_headless_rgb_render():
         pytest.skip(f"no headless OpenGL here ({exc}); set MUJOCO_GL=egl and install libegl1")
     assert frame.shape == (120, 160, 3) and frame.dtype == np.uint8 and frame.std() > 5
     e.close()
+
+
+def test_stance_feedforward_is_added_to_the_agents_torques():
+    on, off = QuadrupedWalkEnv(), QuadrupedWalkEnv(stance_feedforward=False)
+    np.testing.assert_allclose(on.feedforward, on.standing_torques())
+    assert not off.feedforward.any()
+    a = np.full(8, 0.1, dtype=np.float32)
+    for e in (on, off):
+        e.reset(seed=0)
+        e.step(a)
+        np.testing.assert_allclose(e.data.ctrl, e.feedforward + 1.0, atol=1e-6)  # 0.1 x 10 N m on top
+
+
+def test_zero_action_stands_longer_with_the_feedforward():
+    def steps(env):
+        lengths = []
+        for seed in range(5):
+            env.reset(seed=seed)
+            done, n = False, 0
+            while not done:
+                *_, terminated, truncated, _ = env.step(np.zeros(8, dtype=np.float32))
+                done, n = terminated or truncated, n + 1
+            lengths.append(n)
+        return np.mean(lengths)
+
+    assert steps(QuadrupedWalkEnv()) > 2 * steps(QuadrupedWalkEnv(stance_feedforward=False))

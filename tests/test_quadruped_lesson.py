@@ -19,7 +19,7 @@ class PDStander:
 
     def __init__(self, env):
         self.env = env.unwrapped
-        self.feedforward = self.env.standing_torques()
+        self.feedforward = self.env.standing_torques() - self.env.feedforward  # the env adds its own part
 
     def predict(self, obs, deterministic=True):
         return stand_pd_action(self.env, feedforward=self.feedforward), None

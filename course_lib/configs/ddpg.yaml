@@ -8,8 +8,8 @@ course_lib/QuadrupedWalk-v0:
     gamma: 0.99
     tau: 0.001                   # target smoothing factor, as in the original
     learning_starts: 1000
-    train_freq: 1
-    gradient_steps: 1
+    train_freq: 2                # one update every 2 env steps: about twice the env steps per
+    gradient_steps: 1            # second, and no slower learning per step (measured)
   exploration:
     type: ou                     # Ornstein-Uhlenbeck, at the agent's sample time
     std: 0.1                     # action units ([-1, 1] normalised torques)

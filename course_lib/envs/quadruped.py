@@ -83,7 +83,11 @@ class QuadrupedWalkEnv(LeggedRobotEnv):
     state at the end of the step.
 
     **Action** (``Box(8,)`` in ``[-1, 1]``): normalised joint torques in ``JOINTS`` order
-    (front_left hip, front_left knee, front_right hip, ...), times ``TORQUE_LIMIT = 10`` N m.
+    (front_left hip, front_left knee, front_right hip, ...), times ``TORQUE_LIMIT = 10`` N m,
+    plus (``stance_feedforward=True``, the default) the constant torques that hold the stand pose
+    (:meth:`standing_torques`), like lesson 1's gravity compensation; the motors limit the sum to
+    +/-10 N m. Without the feed-forward a zero action collapses the robot in 0.2 s and DDPG stayed
+    at ~9-step episodes for its first 1000 episodes; with it a zero action holds for about 1 s.
     Actions outside ``[-1, 1]``, of the wrong shape or not finite raise ``ValueError``.
 
     **Reward** ``r = v_x + 25 Ts/Tf - 50 h_err^2 - 20 theta^2 - 0.02 sum_i u_i(t-1)^2``; each
@@ -155,7 +159,7 @@ class QuadrupedWalkEnv(LeggedRobotEnv):
         width: int = 640,
         height: int = 480,
         camera: str | int | None = TRACK_CAMERA,
-        stance_feedforward: bool = False,
+        stance_feedforward: bool = True,
     ):
         super().__init__(render_mode=render_mode, width=width, height=height, camera=camera)
         self.stance_feedforward = bool(stance_feedforward)

@@ -104,13 +104,14 @@ class StandingController:
 
     Works from the observation alone (the joint angles and velocities it carries, times their
     normalisation constants), so it runs on any copy of the env, e.g. inside :func:`evaluate`.
-    The feedforward is ``standing_torques()`` of ``env`` (a scratch env when not given).
+    The feedforward is ``standing_torques()`` of ``env`` (a scratch env when not given), less
+    what the env already adds (its stance feed-forward).
     """
 
     def __init__(self, env: gym.Env | None = None, kp: float = 40.0, kd: float = 1.0):
         base = env.unwrapped if env is not None else QuadrupedWalkEnv()
         self.kp, self.kd = kp, kd
-        self.feedforward = base.standing_torques()
+        self.feedforward = base.standing_torques() - base.feedforward  # the part the env does not add itself
         self.stand_angles = base.stand_angles.copy()
         self.TORQUE_LIMIT = base.TORQUE_LIMIT  # stand_pd_action reads these four attributes
         self.joint_angles = self.joint_velocities = np.zeros(len(JOINTS))
@@ -123,7 +124,8 @@ class StandingController:
 
 
 class ZeroTorque:
-    """An agent that applies no torque at all: the robot collapses."""
+    """An agent whose actions are all zero: the motors apply only the env's stance feed-forward
+    (nothing at all with ``stance_feedforward=False``, and then the robot collapses)."""
 
     def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
         return np.zeros(len(JOINTS), dtype=np.float32), None
