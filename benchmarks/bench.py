@@ -570,7 +570,8 @@ def main(argv=None) -> int:
         log(f"{lesson.name}: environment steps ...")
         env_results.append(environment_rates(lesson, budget))
         log(f"{lesson.name}: training steps ...")
-        train_results.append(training_rates(lesson, budget))
+        if lesson.algorithm in ALGORITHMS:  # ES-TD3 lessons are timed per generation below
+            train_results.append(training_rates(lesson, budget))
     es_section = es_table(generations=2 if args.quick else 4, repeats=1 if args.quick else 3)
     section = results_section(env_results, train_results, budget, time.perf_counter() - start, es_section)
     args.output.parent.mkdir(parents=True, exist_ok=True)
