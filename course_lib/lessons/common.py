@@ -7,6 +7,7 @@ import numpy as np
 __all__ = [
     "after_step",
     "episode_series",
+    "evaluate_walking",
     "fix_random_streams",
     "legged_trajectory",
     "restore_random_streams",
@@ -136,3 +137,29 @@ def show_3d(model, trajectory, html_path=None, live: bool = False, height: int =
         print(f"3-D view not shown: {exc}")
         return None
     return try_show(scene, height=height, static=not live)
+
+
+def evaluate_walking(agent, simulate, make_env, episodes: int, seed: int, mean_return: float, best_return: float, travel: float):
+    """A walking lesson's bar: mean greedy return >= ``mean_return`` and best >= ``best_return``
+    over ``episodes`` random resets (seeds ``seed, seed + 1, ...``), no falls, and at least
+    ``travel`` m forward in every episode."""
+    env = make_env()
+    try:
+        runs = [simulate(agent, env=env, seed=seed + i) for i in range(episodes)]
+    finally:
+        env.close()
+    returns = [r["return"] for r in runs]
+    distances = [r["travel"] for r in runs]
+    falls = int(sum(r["fell"] for r in runs))
+    passed = float(np.mean(returns)) >= mean_return and max(returns) >= best_return and falls == 0 and min(distances) >= travel
+    return {
+        "passed": bool(passed),
+        "episodes": episodes,
+        "mean_return": float(np.mean(returns)),
+        "best_return": float(max(returns)),
+        "falls": falls,
+        "min_travel_m": float(min(distances)),
+        "returns": returns,
+        "travel_m": distances,
+        "termination_reasons": [r["termination_reason"] for r in runs],
+    }

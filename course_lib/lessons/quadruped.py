@@ -9,7 +9,7 @@ import gymnasium as gym
 import numpy as np
 
 from ..envs.quadruped import JOINTS, LEGS, QuadrupedWalkEnv, stand_pd_action
-from .common import fix_random_streams, legged_trajectory, restore_random_streams, show_3d, simulate_legged
+from .common import evaluate_walking, fix_random_streams, legged_trajectory, restore_random_streams, show_3d, simulate_legged
 
 __all__ = [
     "ENV_ID",
@@ -69,30 +69,7 @@ def simulate(agent, env: gym.Env | None = None, seed: int | None = 0, record_qpo
 def evaluate(agent, episodes: int = 10, seed: int = 0) -> dict:
     """The lesson's bar: mean greedy return >= 190 and best >= 300 over ``episodes`` random resets,
     no falls, and at least 2 m forward in every episode."""
-    env = make_env()
-    try:
-        runs = [simulate(agent, env=env, seed=seed + i) for i in range(episodes)]
-    finally:
-        env.close()
-    returns = [r["return"] for r in runs]
-    travel = [r["travel"] for r in runs]
-    passed = (
-        float(np.mean(returns)) >= BAR_MEAN_RETURN
-        and max(returns) >= BAR_BEST_RETURN
-        and not any(r["fell"] for r in runs)
-        and min(travel) >= BAR_TRAVEL
-    )
-    return {
-        "passed": bool(passed),
-        "episodes": episodes,
-        "mean_return": float(np.mean(returns)),
-        "best_return": float(max(returns)),
-        "falls": int(sum(r["fell"] for r in runs)),
-        "min_travel_m": float(min(travel)),
-        "returns": returns,
-        "termination_reasons": [r["termination_reason"] for r in runs],
-    }
-
+    return evaluate_walking(agent, simulate, make_env, episodes, seed, BAR_MEAN_RETURN, BAR_BEST_RETURN, BAR_TRAVEL)
 
 # ----------------------------------------------------------------------------------------------
 # Baseline controllers (agent-like: predict(obs, deterministic=True) -> (action, None))
