@@ -118,8 +118,22 @@ def cmd_train(args) -> int:
         options = TrainingOptions.from_dict(config["training"])
         evaluator = Evaluator.from_dict(config["evaluator"]) if config.get("evaluator") else None
         progress = not args.no_progress
+        stop_condition = None
+        if args.until_bar:
+
+            def stop_condition(model):  # the bar on the CLI's own resets (seed 0); the tests draw others
+                report = lesson.helpers.evaluate(model, episodes=lesson.bar.episodes, seed=0)
+                print(f"stop criterion met at {model.num_timesteps} steps; bar: {report}", flush=True)
+                return report["passed"], report
+
         result = train(
-            agent, options=options, evaluator=evaluator, checkpoint_dir=run_dir, resume=args.resume, progress_bar=progress
+            agent,
+            options=options,
+            evaluator=evaluator,
+            checkpoint_dir=run_dir,
+            resume=args.resume,
+            progress_bar=progress,
+            stop_condition=stop_condition,
         )
     wall = time.perf_counter() - t0
     agent.save(run_dir / "final.zip")
@@ -185,6 +199,11 @@ def build_parser() -> argparse.ArgumentParser:
         "--publish", action="store_true", help="if the agent passes the bar, copy it to pretrained/ and update the manifest"
     )
     p.add_argument("--no-progress", action="store_true", help="no progress bar (for logs)")
+    p.add_argument(
+        "--until-bar",
+        action="store_true",
+        help="once the stop criterion is met, keep training until the agent also passes the lesson's bar",
+    )
     p.set_defaults(func=cmd_train)
 
     for name, func, text in (

@@ -167,6 +167,55 @@ def test_evaluation_statistic_stop():
     assert result.episodes == 2 and "EvaluationStatistic" in result.stop_reason
 
 
+def test_stop_condition_is_asked_once_per_evaluation_and_can_keep_training(tmp_path):
+    """Training stops on the criterion only when the stop condition also holds; a run stopped on
+    the criterion alone resumes until the condition holds."""
+    opts = TrainingOptions(
+        max_episodes=8,
+        max_steps_per_episode=100,
+        stop_training_criteria="EvaluationStatistic",
+        stop_training_value=-math.inf,
+        checkpoint_frequency=2,
+    )
+    evaluator = Evaluator(evaluation_frequency=2, num_episodes=1)
+    asked = []
+
+    def condition(model):
+        asked.append(model.num_timesteps)
+        return len(asked) >= 3, {"asked": len(asked)}
+
+    result = train(small_agent(), options=opts, evaluator=evaluator, progress_bar=False, stop_condition=condition)
+    assert asked == [200, 400, 600]  # after each evaluation, not after every episode
+    assert result.episodes == 6 and result.stop_reason.endswith("and the stop condition holds")
+    assert [c["passed"] for c in result.info["stop_checks"]] == [False, False, True]
+    # a run that stopped on the criterion alone goes on, with the condition, when resumed
+    first = train(small_agent(), options=opts, evaluator=evaluator, checkpoint_dir=tmp_path, progress_bar=False)
+    assert first.episodes == 2
+    asked.clear()
+    resumed = train(
+        small_agent(),
+        options=opts,
+        evaluator=evaluator,
+        checkpoint_dir=tmp_path,
+        resume=True,
+        progress_bar=False,
+        stop_condition=condition,
+    )
+    assert resumed.episodes == 6 and len(asked) == 3
+    assert (
+        train(
+            small_agent(),
+            options=opts,
+            evaluator=evaluator,
+            checkpoint_dir=tmp_path,
+            resume=True,
+            progress_bar=False,
+            stop_condition=condition,
+        ).episodes
+        == 6
+    )  # done: nothing more to train
+
+
 def test_checkpoint_and_resume_keep_experience_and_history(tmp_path):
     opts = TrainingOptions(max_episodes=2, max_steps_per_episode=100, stop_training_criteria="None", checkpoint_frequency=1)
     agent = small_agent()

@@ -57,8 +57,10 @@ class TrainingMonitor(BaseCallback):
         max_episodes: int | None = None,
         verbose: int = 0,
         max_total_steps: int | None = None,
+        stop_condition=None,
     ):
         super().__init__(verbose)
+        self.stop_condition = stop_condition  # extra check once the stop criterion is met (see train)
         self.options, self.result, self.evaluator, self.eval_env = options, result, evaluator, eval_env
         self.checkpoint_dir = pathlib.Path(checkpoint_dir) if checkpoint_dir else None
         self.max_episodes = max_episodes or options.max_episodes
@@ -132,8 +134,16 @@ class TrainingMonitor(BaseCallback):
             self.model.save(folder / f"Agent{r.episodes}.zip")
         stop_value = criterion_value(o.stop_training_criteria, r)
         stop = stop_value is not None and stop_value >= o.stop_training_value
+        if stop and self.stop_condition is not None and self._condition_due(o.stop_training_criteria):
+            stop, why = self.stop_condition(self.model)
+            r.info.setdefault("stop_checks", []).append({"episode": r.episodes, "passed": bool(stop), "report": why})
+            log.record("charts/stop_check_passed", float(stop))
+        elif stop and self.stop_condition is not None:
+            stop = False  # asked already about this evaluation
         if stop:
             r.stop_reason = f"{o.stop_training_criteria} {stop_value:.4g} >= {o.stop_training_value:.4g}"
+            if self.stop_condition is not None:
+                r.stop_reason += " and the stop condition holds"
         elif r.episodes >= self.max_episodes:
             r.stop_reason = f"reached {r.episodes} episodes"
         elif budget_used:
@@ -159,6 +169,15 @@ class TrainingMonitor(BaseCallback):
         elif self.checkpoint_dir is not None and r.episodes % o.checkpoint_frequency == 0:
             self._checkpoint_due = True  # written in _on_rollout_end, once the transition is stored
         return not finished
+
+    def _condition_due(self, criterion: str) -> bool:
+        """The stop condition is asked once per evaluation for "EvaluationStatistic" (its value
+        only changes then), once per episode for the other criteria."""
+        if criterion != "EvaluationStatistic":
+            return True
+        n = len(self.result.evaluation_statistics)
+        due, self._condition_asked_at = n != getattr(self, "_condition_asked_at", None), n
+        return due
 
     def _on_rollout_end(self) -> None:
         if self._checkpoint_due:

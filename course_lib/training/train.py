@@ -80,6 +80,7 @@ def train(
     resume: bool = False,
     progress_bar: bool = True,
     callbacks=(),
+    stop_condition=None,
 ) -> TrainingResult:
     """Train an SB3 off-policy agent in place with the original's options.
 
@@ -99,6 +100,10 @@ def train(
         are restored and the remaining episode budget is trained.
     progress_bar : bool
         Show a progress bar over episodes.
+    stop_condition : callable, optional
+        ``stop_condition(agent) -> (bool, report)``, asked each time the stop criterion is met:
+        training stops only if it returns True (for example "and the lesson's bar holds"), and
+        every answer is kept in ``result.info["stop_checks"]``.
 
     Returns
     -------
@@ -134,13 +139,24 @@ def train(
         if evaluator is not None:
             evaluator = dataclasses.replace(evaluator, evaluation_frequency=10**9, num_episodes=1)
     remaining = max_episodes - result.episodes
-    if remaining <= 0 or result.stop_reason.startswith(options.stop_training_criteria + " "):
+    stopped = result.stop_reason.startswith(options.stop_training_criteria + " ")
+    if stop_condition is not None:  # a run stopped on the criterion alone goes on until the condition holds
+        stopped = stopped and result.stop_reason.endswith("and the stop condition holds")
+    if remaining <= 0 or stopped:
         return result
     result.stop_reason = ""
     if evaluator is not None and eval_env is None:
         eval_env = _make_eval_env(base)
     monitor = TrainingMonitor(
-        options, result, evaluator, eval_env, checkpoint_dir, progress_bar, max_episodes, max_total_steps=step_budget
+        options,
+        result,
+        evaluator,
+        eval_env,
+        checkpoint_dir,
+        progress_bar,
+        max_episodes,
+        max_total_steps=step_budget,
+        stop_condition=stop_condition,
     )
     agent.learn(
         total_timesteps=remaining * limit if step_budget is None else step_budget + limit,  # the last episode may finish
