@@ -11,6 +11,7 @@ import torch as th
 
 import course_lib  # noqa: F401
 from course_lib.agents import build_agent, load_config
+from course_lib.agents.networks import PathQNetwork
 from course_lib.training.es_rl import (
     ESResult,
     ESTrainer,
@@ -112,6 +113,34 @@ def test_es_config_builds_agent_and_options():
     agent = build_agent("td3", gym.make(ENV_ID), config=cfg, seed=0)
     assert o.population_size == 6 and agent.batch_size == 128
     assert agent.target_policy_noise == pytest.approx(0.2)  # 0.4 N m on a 2 N m half range
+
+
+def test_biped_agent_is_the_originals_td3():
+    """The biped's TD3: critic paths added (not concatenated), output layers in +/-5e-3, L2 factors."""
+    cfg = load_config("es_td3", "course_lib/BipedWalk-v0")
+    agent = build_agent("td3", gym.make("course_lib/BipedWalk-v0"), config=cfg, seed=0)
+    q = agent.critic.q_networks[0]
+    assert q.merge == "add" and q.trunk[-1].in_features == 300
+    for net in (agent.actor, q, agent.actor_target):
+        last = [m for m in net.modules() if isinstance(m, th.nn.Linear)][-1]
+        assert last.weight.abs().max() <= 5e-3 and last.bias.abs().max() <= 5e-3
+    assert th.equal(agent.actor.mu[-2].weight, agent.actor_target.mu[-2].weight)
+    assert agent.actor.optimizer.param_groups[0]["weight_decay"] == pytest.approx(1e-5)
+    assert agent.critic.optimizer.param_groups[0]["weight_decay"] == pytest.approx(2e-4)
+    obs = th.zeros(1, 29)
+    actions = th.linspace(-1, 1, 6).repeat(1, 1)
+    assert agent.actor(obs).abs().max() < 0.05  # the actor starts near zero torque, far from tanh's saturation
+    # Q couples state and action: a separable f(s) + g(a) has Q(s1,a1) + Q(s2,a2) == Q(s1,a2) + Q(s2,a1)
+    with th.no_grad():
+        v = [[q(th.cat([s, a], dim=1)).item() for a in (actions, -actions)] for s in (obs, th.ones(1, 29))]
+    assert abs((v[0][0] + v[1][1]) - (v[0][1] + v[1][0])) > 1e-6
+    bad = dict(cfg, networks={**cfg["networks"], "critic": {"observation": [16], "action": [16], "joint": []}})
+    with pytest.raises(ValueError, match="best action would not depend on the state"):
+        build_agent("td3", gym.make("course_lib/BipedWalk-v0"), config=bad, seed=0)
+    with pytest.raises(ValueError, match="same width"):
+        PathQNetwork(29, 6, observation=[16], action=[8], joint=[], merge="add")
+    with pytest.raises(ValueError, match="l2_regularization"):
+        build_agent("td3", gym.make("course_lib/BipedWalk-v0"), config=dict(cfg, l2_regularization={"policy": 1}), seed=0)
 
 
 # ----------------------------------------------------------------------------- the CEM parts

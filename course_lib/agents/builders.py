@@ -14,6 +14,7 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
+import torch as th
 import yaml
 from stable_baselines3 import DDPG, SAC, TD3
 from stable_baselines3.common.noise import NormalActionNoise, OrnsteinUhlenbeckActionNoise
@@ -31,6 +32,8 @@ AGENT_OF_METHOD = {"es_td3": "td3"}
 def agent_algorithm(method: str) -> str:
     """The SB3 algorithm behind a lesson's training method (``"es_td3"`` -> ``"td3"``)."""
     return AGENT_OF_METHOD.get(method.lower(), method.lower())
+
+
 _POLICIES = {"td3": TD3PathPolicy, "ddpg": TD3PathPolicy, "sac": SACPathPolicy}
 _ACTION_UNIT_KEYS = ("target_policy_noise", "target_noise_clip")  # TD3 options given in action units
 
@@ -115,6 +118,7 @@ def build_agent(
         policy_kwargs["net_arch"] = {"pi": list(nets["actor"]), "qf": list(joint)}
         if isinstance(critic, dict) and (critic.get("observation") or critic.get("action")):
             policy_kwargs["critic_paths"] = {k: list(critic.get(k, [])) for k in ("observation", "action", "joint")}
+            policy_kwargs["critic_paths"]["merge"] = critic.get("merge", "concat")
     if algorithm == "sac":
         if nets.get("actor_mean_head"):
             policy_kwargs["mean_head"] = list(nets["actor_mean_head"])
@@ -129,7 +133,36 @@ def build_agent(
     model = ALGORITHMS[algorithm](
         _POLICIES[algorithm], env, policy_kwargs=policy_kwargs, seed=seed, verbose=verbose, device=device, **agent_kwargs
     )
+    if nets.get("output_init"):
+        initialise_output_layers(model, float(nets["output_init"]))
+    l2 = config.get("l2_regularization") or {}
+    unknown = set(l2) - {"actor", "critic"}
+    if unknown:
+        raise ValueError(f"l2_regularization takes 'actor' and 'critic' factors, got {sorted(unknown)}.")
+    for name, factor in l2.items():
+        for group in getattr(model, name).optimizer.param_groups:
+            group["weight_decay"] = float(factor)  # Adam's L2 term: the original's L2RegularizationFactor
     return configure_loaded(model, config.get("gradient_threshold", 1.0), actor_lr, critic_lr)
+
+
+def initialise_output_layers(model, half_width: float) -> None:
+    """Draw the last linear layer of the actor and of each critic uniformly in ``+/- half_width``
+    (the original networks' ``2 * 5e-3 * (rand - 0.5)``, after the DDPG paper): the actor starts
+    with actions near 0 instead of saturating its tanh, the critics with Q-values near 0. The
+    target networks are synchronised afterwards."""
+
+    def last_linear(module):
+        return [m for m in module.modules() if isinstance(m, th.nn.Linear)][-1]
+
+    nets = [model.actor] + list(getattr(model.critic, "q_networks", []) or [])
+    with th.no_grad():
+        for net in nets:
+            layer = last_linear(net)
+            layer.weight.uniform_(-half_width, half_width)
+            layer.bias.uniform_(-half_width, half_width)
+    for online, target in (("actor", "actor_target"), ("critic", "critic_target")):
+        if getattr(model, target, None) is not None:
+            getattr(model, target).load_state_dict(getattr(model, online).state_dict())
 
 
 def configure_loaded(model, gradient_threshold=1.0, actor_lr=None, critic_lr=None):

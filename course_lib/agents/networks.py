@@ -1,8 +1,9 @@
 """The seeds' network shapes, expressed as SB3 policies.
 
 The original examples build critics with two input paths: the observation goes through its own
-fully connected layers, the action through its own, and the two are joined (concatenated) and
-passed through a common trunk to one Q-value. SB3's stock critic is a single MLP on
+fully connected layers, the action through its own, and the two are joined (concatenated, or
+added as the walking-robot examples' addition layer does) and passed through a common trunk to
+one Q-value. SB3's stock critic is a single MLP on
 ``[observation, action]``; :class:`PathQNetwork` adds the two paths, and the ``*PathPolicy``
 classes below plug it into TD3 / DDPG / SAC through ``make_critic``, SB3's extension point.
 With both paths empty the network is exactly the stock MLP critic.
@@ -30,31 +31,56 @@ def _mlp(sizes: list[int], activate_last: bool) -> list[nn.Module]:
     return layers
 
 
-class CriticPaths(dict):
-    """``{"observation": [...], "action": [...], "joint": [...]}``: hidden units of each part."""
+MERGES = ("concat", "add")
 
-    def __init__(self, observation=(), action=(), joint=(256, 256)):
-        super().__init__(observation=list(observation), action=list(action), joint=list(joint))
+
+class CriticPaths(dict):
+    """``{"observation": [...], "action": [...], "joint": [...], "merge": "concat" | "add"}``:
+    hidden units of each part and how the two paths are joined."""
+
+    def __init__(self, observation=(), action=(), joint=(256, 256), merge="concat"):
+        if merge not in MERGES:
+            raise ValueError(f"critic merge must be one of {MERGES}, got {merge!r}.")
+        super().__init__(observation=list(observation), action=list(action), joint=list(joint), merge=merge)
 
 
 class PathQNetwork(nn.Module):
     """Q(s, a) with separate observation and action paths joined before a common trunk.
 
     ``observation`` -> Linear layers (ReLU between them, none after the last) ->|
-                                                                       concat -> ReLU -> trunk -> Q
+                                                            concat or add -> ReLU -> trunk -> Q
     ``action``      -> Linear layers (ReLU between them, none after the last) ->|
 
     With both paths empty the raw observation and action are concatenated and fed to the trunk
     (``joint`` hidden layers with ReLU, then one linear output unit).
+
+    ``merge="add"`` sums the two paths (they must end in the same width), as the original's
+    addition layer: ``Q = w . relu(f(s) + g(a))`` then needs no joint layer. Concatenated paths
+    with no joint layer would give ``Q = w1 . relu(f(s)) + w2 . relu(g(a))``, a Q-value whose best
+    action is the same in every state; that combination raises ``ValueError``.
     """
 
-    def __init__(self, obs_dim: int, action_dim: int, observation=(), action=(), joint=(256, 256)):
+    def __init__(self, obs_dim: int, action_dim: int, observation=(), action=(), joint=(256, 256), merge="concat"):
         super().__init__()
         self.obs_dim, self.action_dim = obs_dim, action_dim
         self.observation_path = nn.Sequential(*_mlp([obs_dim, *observation], activate_last=False))
         self.action_path = nn.Sequential(*_mlp([action_dim, *action], activate_last=False))
         self.has_paths = bool(observation or action)
-        joined = (observation[-1] if observation else obs_dim) + (action[-1] if action else action_dim)
+        self.merge = merge
+        widths = (observation[-1] if observation else obs_dim, action[-1] if action else action_dim)
+        if merge == "add":
+            if widths[0] != widths[1]:
+                raise ValueError(f"merge='add' needs paths of the same width, got {widths[0]} and {widths[1]}.")
+            joined = widths[0]
+        elif merge == "concat":
+            if self.has_paths and not joint:
+                raise ValueError(
+                    "Concatenated critic paths with no joint layer make Q(s, a) = f(s) + g(a): the best action "
+                    "would not depend on the state. Add a joint layer or use merge='add'."
+                )
+            joined = widths[0] + widths[1]
+        else:
+            raise ValueError(f"merge must be one of {MERGES}, got {merge!r}.")
         trunk = [nn.ReLU()] if self.has_paths else []
         trunk += _mlp([joined, *joint, 1], activate_last=False)
         self.trunk = nn.Sequential(*trunk)
@@ -62,6 +88,8 @@ class PathQNetwork(nn.Module):
     def forward(self, obs_action: th.Tensor) -> th.Tensor:
         # SB3's critic passes [features, actions] concatenated; split them back into the two paths.
         obs, act = obs_action[:, : self.obs_dim], obs_action[:, self.obs_dim :]
+        if self.merge == "add":
+            return self.trunk(self.observation_path(obs) + self.action_path(act))
         return self.trunk(th.cat([self.observation_path(obs), self.action_path(act)], dim=1))
 
 

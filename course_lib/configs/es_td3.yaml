@@ -37,22 +37,29 @@ Pendulum-v1:
 
 # BipedWalk-v0: the lesson (the original's options: population 25, elite 50 %, 50 train epochs,
 # weighted mixing, initial standard deviations 0.25, stop at a generation reward of 250, best
-# policy returned). TD3 settings of CEM-RL's reference implementation.
+# policy returned). The TD3 agent is the original's (its createTD3Agent / createNetworks helpers).
 course_lib/BipedWalk-v0:
   agent:
-    learning_rate: 1.0e-3
+    learning_rate: 1.0e-3        # actor and critics, as in the original
     buffer_size: 1000000
-    batch_size: 100
+    batch_size: 256
     gamma: 0.99
-    tau: 0.005
+    tau: 0.005                   # target smoothing factor
     policy_delay: 2
     target_policy_noise: 0.2     # action units ([-1, 1] normalised torques)
     target_noise_clip: 0.5
     learning_starts: 1000
+  exploration:                   # plain TD3's (the comparison run); ES-TD3 evaluates greedily
+    type: ou
+    std: 0.1
+    mean_attraction: 1.0
   gradient_threshold: 1.0
+  l2_regularization: {actor: 1.0e-5, critic: 2.0e-4}
   networks:
     actor: [400, 300]
-    critic: {observation: [400, 300], action: [300], joint: []}
+    # observation 400-300 and action 300, added (the original's addition layer), ReLU, Q
+    critic: {observation: [400, 300], action: [300], joint: [], merge: add}
+    output_init: 5.0e-3          # last layers drawn in +/-5e-3, as the original's networks
   es:
     population_size: 25
     percentage_elite_size: 50

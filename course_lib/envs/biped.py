@@ -182,9 +182,15 @@ class BipedWalkEnv(LeggedRobotEnv):
     # self._qpos, self._qvel, self._previous_action): generic, not the quadruped's own.
 
     def __init__(
-        self, render_mode: str | None = None, width: int = 640, height: int = 480, camera: str | int | None = TRACK_CAMERA
+        self,
+        render_mode: str | None = None,
+        width: int = 640,
+        height: int = 480,
+        camera: str | int | None = TRACK_CAMERA,
+        stance_feedforward: bool = False,
     ):
         super().__init__(render_mode=render_mode, width=width, height=height, camera=camera)
+        self.stance_feedforward = bool(stance_feedforward)
         m = self.model
         name = lambda kind, n: mujoco.mj_name2id(m, kind, n)  # noqa: E731
         self._torso = name(mujoco.mjtObj.mjOBJ_BODY, TORSO_BODY)
@@ -211,6 +217,28 @@ class BipedWalkEnv(LeggedRobotEnv):
         self._steps = 0
         mujoco.mj_resetDataKeyframe(m, self.data, self._key)
         mujoco.mj_forward(m, self.data)
+        # constant torques that hold the stand pose, added to the agent's when stance_feedforward is on
+        self.feedforward = self.standing_torques() if self.stance_feedforward else np.zeros(6)
+
+    def standing_torques(self, seconds: float = 2.0) -> np.ndarray:
+        """Joint torques (N m, ``JOINTS`` order) that hold the standing pose: what the stance PD
+        (``stand_pd_action(kp=10, kd=0.05)``) settles to, averaged over its last half second, from
+        the keyframe at rest. Computed on a scratch copy: the episode's state is left alone."""
+        m, d = self.model, mujoco.MjData(self.model)
+        mujoco.mj_resetDataKeyframe(m, d, self._key)
+        mujoco.mj_forward(m, d)
+        steps = round(seconds / self.SAMPLE_TIME)
+        held = []
+        for _ in range(steps):
+            q, dq = d.qpos[self._qpos], d.qvel[self._qvel]
+            torque = np.clip(10.0 * (self.stand_angles - q) - 0.05 * dq, -self.TORQUE_LIMIT, self.TORQUE_LIMIT)
+            d.ctrl[self._actuators] = torque
+            mujoco.mj_step(m, d, nstep=self.frame_skip)
+            held.append(torque)
+        return np.mean(held[steps // 4 * 3 :], axis=0)
+
+    def _joint_torques(self, action: np.ndarray) -> np.ndarray:
+        return self.feedforward + self.TORQUE_LIMIT * action  # the motors limit the sum to +/-3 N m
 
     @classmethod
     def _observation_bounds(cls) -> tuple[np.ndarray, np.ndarray]:
@@ -327,4 +355,3 @@ class BipedWalkEnv(LeggedRobotEnv):
         self._previous_action = np.zeros(6)
         self._steps = 0
         return self._observation(), self._info(None, None)
-

@@ -384,7 +384,6 @@ class QuadrupedWalkEnv(LeggedRobotEnv):
         return self._observation(), self._info(None, None)
 
 
-
 def stand_pd_action(
     env: QuadrupedWalkEnv, kp: float = 40.0, kd: float = 1.0, feedforward: np.ndarray | None = None
 ) -> np.ndarray:

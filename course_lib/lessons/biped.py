@@ -90,6 +90,7 @@ def evaluate(agent, episodes: int = 10, seed: int = 0) -> dict:
     resets (seeds ``seed, seed + 1, ...``), no falls, and at least 1.5 m forward in every one."""
     return evaluate_walking(agent, simulate, make_env, episodes, seed, BAR_MEAN_RETURN, BAR_BEST_RETURN, BAR_TRAVEL)
 
+
 class StandingController:
     """The env's ``stand_pd_action(env, kp=10, kd=0.05)`` as an agent: holds the episode's standing
     pose, walks nowhere.

@@ -71,6 +71,7 @@ def evaluate(agent, episodes: int = 10, seed: int = 0) -> dict:
     no falls, and at least 2 m forward in every episode."""
     return evaluate_walking(agent, simulate, make_env, episodes, seed, BAR_MEAN_RETURN, BAR_BEST_RETURN, BAR_TRAVEL)
 
+
 # ----------------------------------------------------------------------------------------------
 # Baseline controllers (agent-like: predict(obs, deterministic=True) -> (action, None))
 # ----------------------------------------------------------------------------------------------
