@@ -332,6 +332,24 @@ def test_zero_torque_collapses_but_the_pd_controller_stands():
         assert trunc and abs(e.torso_height - 0.21) < 0.004 and total > 20  # standing still earns ~23
 
 
+
+def test_stance_feedforward_adds_the_standing_torques():
+    plain, held = BipedWalkEnv(), BipedWalkEnv(stance_feedforward=True)
+    assert not plain.feedforward.any()
+    ff = held.feedforward
+    assert ff[[1, 4]] == pytest.approx([-0.38, -0.38], abs=0.03)  # knees: 0.38 N m, as measured with the PD
+    assert np.abs(ff[[0, 2, 3, 5]]).max() < 0.05
+    lengths = []
+    for e in (plain, held):
+        e.reset(seed=0, options=_exact(0.0, (0.0, 0.0)))
+        for step in range(1, 401):
+            _, _, term, _, info = e.step(np.zeros(6))
+            if term:
+                break
+        lengths.append(step)
+        np.testing.assert_allclose(e.data.ctrl, e.feedforward, atol=1e-12)  # zero action = the feedforward alone
+    assert lengths[1] > lengths[0]  # the knees no longer fold at once (it still tips over: no feedback)
+
 def test_truncation_after_400_steps():
     e = BipedWalkEnv()
     e.reset(seed=0, options=_exact())

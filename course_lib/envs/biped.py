@@ -149,7 +149,10 @@ class BipedWalkEnv(LeggedRobotEnv):
 
     **Arguments**: ``render_mode="rgb_array"`` (headless rendering needs ``MUJOCO_GL=egl`` on
     machines without a display), ``width``, ``height``, ``camera`` (default: the model's
-    ``track`` camera, which follows the torso from the side).
+    ``track`` camera, which follows the torso from the side), ``stance_feedforward`` (default
+    off, as the original: when on, the constant torques that hold the standing pose,
+    ``standing_torques()``, are added to the agent's, as the quadruped does; with zero action
+    the robot then tips forwards after about 0.75 s instead of folding its knees).
     """
 
     MODEL_FILE = "biped/scene.xml"
