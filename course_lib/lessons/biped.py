@@ -67,9 +67,10 @@ SHORT_ES_OVERRIDES = {
     "max_steps_per_episode": 100,
     "parallel_backend": "none",
 }
-#: Exploration noise of the plain TD3 baseline (the ES run needs none: its population explores).
-#: Gaussian with a standard deviation of 0.1 action units, TD3's own choice (Fujimoto et al., 2018).
-TD3_EXPLORATION = {"type": "gaussian", "std": 0.1}
+#: Exploration noise of the plain TD3 baseline (the ES run needs none: its population explores):
+#: the original TD3 agent's Ornstein-Uhlenbeck noise (standard deviation 0.1 action units, mean
+#: attraction 1), the ``exploration`` block of ``configs/es_td3.yaml``.
+TD3_EXPLORATION = {"type": "ou", "std": 0.1, "mean_attraction": 1.0}
 
 
 def make_env(**kwargs) -> gym.Env:
@@ -165,7 +166,7 @@ def es_options_for_run(options, short: bool | None = None):
 
 def td3_config() -> dict:
     """The agent config of the plain TD3 baseline: the ES-TD3 entry of ``configs/es_td3.yaml``
-    (same networks and TD3 settings) plus Gaussian exploration noise (:data:`TD3_EXPLORATION`)."""
+    (same networks and TD3 settings) with the original's exploration noise (:data:`TD3_EXPLORATION`)."""
     from ..agents import load_config
 
     config = load_config("es_td3", ENV_ID)
