@@ -107,25 +107,32 @@ def cmd_train(args) -> int:
     agent = build_agent(agent_algorithm(lesson.algorithm), env, config=config, seed=args.seed)
     run_dir = pathlib.Path(args.run_dir or f"runs/{lesson.pretrained}_seed{args.seed}")
     t0 = time.perf_counter()
+    stop_condition = None
+    if args.until_bar:
+
+        def stop_condition(model):  # the bar on the CLI's own resets (seed 0); the tests draw others
+            report = lesson.helpers.evaluate(model, episodes=lesson.bar.episodes, seed=0)
+            print(f"stop criterion met at {model.num_timesteps} steps; bar: {report}", flush=True)
+            return report["passed"], report
+
     if lesson.algorithm == "es_td3":  # the evolution-strategy loop over a population of TD3 actors
         es = {**config["es"], "seed": args.seed, "progress_bar": not args.no_progress, "verbose": 1 if args.no_progress else 0}
         if args.max_episodes:
             es["max_generations"] = args.max_episodes
-        result = train_es(agent, lesson.env_id, ESTrainingOptions.from_dict(es), checkpoint_dir=run_dir, resume=args.resume)
+        result = train_es(
+            agent,
+            lesson.env_id,
+            ESTrainingOptions.from_dict(es),
+            checkpoint_dir=run_dir,
+            resume=args.resume,
+            stop_condition=stop_condition,
+        )
     else:
         if args.max_episodes:
             config["training"]["max_episodes"] = args.max_episodes
         options = TrainingOptions.from_dict(config["training"])
         evaluator = Evaluator.from_dict(config["evaluator"]) if config.get("evaluator") else None
         progress = not args.no_progress
-        stop_condition = None
-        if args.until_bar:
-
-            def stop_condition(model):  # the bar on the CLI's own resets (seed 0); the tests draw others
-                report = lesson.helpers.evaluate(model, episodes=lesson.bar.episodes, seed=0)
-                print(f"stop criterion met at {model.num_timesteps} steps; bar: {report}", flush=True)
-                return report["passed"], report
-
         result = train(
             agent,
             options=options,

@@ -332,7 +332,6 @@ def test_zero_torque_collapses_but_the_pd_controller_stands():
         assert trunc and abs(e.torso_height - 0.21) < 0.004 and total > 20  # standing still earns ~23
 
 
-
 def test_stance_feedforward_adds_the_standing_torques():
     plain, held = BipedWalkEnv(), BipedWalkEnv(stance_feedforward=True)
     assert not plain.feedforward.any()
@@ -349,6 +348,7 @@ def test_stance_feedforward_adds_the_standing_torques():
         lengths.append(step)
         np.testing.assert_allclose(e.data.ctrl, e.feedforward, atol=1e-12)  # zero action = the feedforward alone
     assert lengths[1] > lengths[0]  # the knees no longer fold at once (it still tips over: no feedback)
+
 
 def test_truncation_after_400_steps():
     e = BipedWalkEnv()

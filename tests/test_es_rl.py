@@ -287,6 +287,32 @@ def test_stop_criteria():
     np.testing.assert_allclose(r.average_rewards, [np.mean(rewards[max(0, k - 4) : k + 1]) for k in range(3)])
 
 
+def test_stop_condition_sees_the_returned_policy_and_can_keep_training():
+    seen = []
+
+    def condition(agent):
+        seen.append(np.concatenate([p.detach().numpy().ravel() for p in agent.actor.parameters()]))
+        return len(seen) >= 3, {"asked": len(seen)}
+
+    opts = tiny_options(
+        max_generations=6, stop_training_criteria="GenerationReward", stop_training_value=-1e9, returned_policy="MeanPolicy"
+    )
+    agent = tiny_agent()
+    trainer = ESTrainer(agent, ENV_ID, opts, stop_condition=condition)
+    result = trainer.train()
+    assert result.num_generations == 3 and result.stop_reason.endswith("and the stop condition holds")
+    assert [c["passed"] for c in result.info["stop_checks"]] == [False, False, True]
+    np.testing.assert_allclose(seen[-1], trainer.mean, rtol=1e-6, atol=1e-7)  # asked about the distribution mean
+    # the best policy is asked about only when a better actor turns up
+    seen.clear()
+    never = lambda agent: (seen.append(1), (False, {}))[1]  # noqa: E731
+    opts = tiny_options(max_generations=4, stop_training_criteria="GenerationReward", stop_training_value=-1e9)
+    result = train_es(tiny_agent(), ENV_ID, opts, stop_condition=never)
+    improvements = int(np.sum(np.diff(np.maximum.accumulate(result.best_fitnesses)) > 0)) + 1
+    assert result.num_generations == 4 and result.stop_reason == "reached 4 generations"
+    assert len(seen) == improvements == len(result.info["stop_checks"])
+
+
 def test_same_seed_same_result():
     def run(seed):
         agent = tiny_agent(seed=seed)

@@ -342,6 +342,9 @@ def es_criterion_value(criterion: str, result: ESResult) -> float | None:
     raise ValueError(f"Unknown evolution-strategy criterion {criterion!r}; use one of {ES_CRITERIA}.")
 
 
+CONDITION_HOLDS = " and the stop condition holds"  # ends a stop reason when a stop condition was asked
+
+
 # ============================================================================= result
 @dataclass
 class ESResult(JsonRecord):
@@ -464,7 +467,16 @@ class ESTrainer:
     ``agent.actor`` no longer holds once the returned policy is loaded) and ``result``.
     """
 
-    def __init__(self, agent, env_fn, options: ESTrainingOptions | None = None, *, env_kwargs=None, checkpoint_dir=None):
+    def __init__(
+        self,
+        agent,
+        env_fn,
+        options: ESTrainingOptions | None = None,
+        *,
+        env_kwargs=None,
+        checkpoint_dir=None,
+        stop_condition=None,
+    ):
         for attr in ("actor", "replay_buffer", "train", "policy"):
             if getattr(agent, attr, None) is None:
                 raise TypeError(f"ESTrainer needs an SB3 TD3/DDPG agent (with .{attr}), got {type(agent).__name__}.")
@@ -474,6 +486,7 @@ class ESTrainer:
         self.env_fn = make_env_fn(env_fn, env_kwargs)
         self.options = options or ESTrainingOptions()
         self.checkpoint_dir = pathlib.Path(checkpoint_dir) if checkpoint_dir else None
+        self.stop_condition = stop_condition  # asked when the stop criterion is met (see train_es)
         self.num_parameters = int(sum(p.numel() for p in agent.actor.parameters()))
         self.mean: np.ndarray | None = None
         self.variance: np.ndarray | None = None
@@ -663,7 +676,10 @@ class ESTrainer:
         if resume:
             self._load_checkpoint()
             self.result.window = opts.score_averaging_window_length
-            if self.result.stop_reason.startswith(opts.stop_training_criteria + " ") or self.generation >= opts.max_generations:
+            stopped = self.result.stop_reason.startswith(opts.stop_training_criteria + " ")
+            if self.stop_condition is not None:  # stopped on the criterion alone: go on until the condition holds
+                stopped = stopped and self.result.stop_reason.endswith(CONDITION_HOLDS)
+            if stopped or self.generation >= opts.max_generations:
                 self._finish(opts)
                 return self.result
             self.result.stop_reason = ""
@@ -691,8 +707,13 @@ class ESTrainer:
                 record = self._generation(opts, evaluator, wall0, t0)
                 self.result.wall_time_s = record["wall_time_s"]
                 value = es_criterion_value(opts.stop_training_criteria, self.result)
-                if value is not None and value >= opts.stop_training_value:
+                met = value is not None and value >= opts.stop_training_value
+                if met and self.stop_condition is not None:
+                    met = self._ask_stop_condition(opts)
+                if met:
                     self.result.stop_reason = f"{opts.stop_training_criteria} {value:.4g} >= {opts.stop_training_value:.4g}"
+                    if self.stop_condition is not None:
+                        self.result.stop_reason += CONDITION_HOLDS
                 elif self.generation >= opts.max_generations:
                     self.result.stop_reason = f"reached {self.generation} generations"
                 if opts.verbose:
@@ -721,6 +742,25 @@ class ESTrainer:
             self.save_checkpoint()
         self._finish(opts)
         return self.result
+
+    def _ask_stop_condition(self, opts: ESTrainingOptions) -> bool:
+        """Ask the stop condition about the policy that training would return now; the TD3
+        actor's own parameters are put back afterwards. The best policy is asked about once (it
+        changes only when a better actor turns up); the distribution mean every time."""
+        if opts.returned_policy == "BestPolicy":
+            if getattr(self, "_asked_about", None) == self.best_fitness:
+                return False
+            self._asked_about = self.best_fitness
+        own = self.actor_vector()
+        self.load_actor_vector(self.policy_parameters(opts.returned_policy))
+        self.agent.policy.set_training_mode(False)
+        try:
+            passed, report = self.stop_condition(self.agent)
+        finally:
+            self.load_actor_vector(own)
+        checks = self.result.info.setdefault("stop_checks", [])
+        checks.append({"generation": self.generation, "passed": bool(passed), "report": report})
+        return bool(passed)
 
     def _finish(self, opts: ESTrainingOptions) -> None:
         """Keep the TD3 actor's parameters, then load the returned policy into ``agent.actor``."""
@@ -805,12 +845,19 @@ def train_es(
     env_kwargs: dict | None = None,
     checkpoint_dir=None,
     resume: bool = False,
+    stop_condition=None,
 ) -> ESResult:
     """Train ``agent`` (an SB3 TD3) with the evolution strategy; see :class:`ESTrainer`.
+
+    ``stop_condition(agent) -> (bool, report)``, if given, is asked each time the stop criterion
+    is met, with ``agent.actor`` holding the policy that would be returned: training stops only
+    if it says True. Its answers are kept in ``result.info["stop_checks"]``.
 
     Returns the :class:`ESResult`; ``agent.actor`` then holds ``options.returned_policy``.
     In short mode (``COURSE_SHORT=1``) at most two generations of short episodes run (a few
     hundred env steps in all).
     """
-    trainer = ESTrainer(agent, env_fn, options, env_kwargs=env_kwargs, checkpoint_dir=checkpoint_dir)
+    trainer = ESTrainer(
+        agent, env_fn, options, env_kwargs=env_kwargs, checkpoint_dir=checkpoint_dir, stop_condition=stop_condition
+    )
     return trainer.train(resume=resume)
