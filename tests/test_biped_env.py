@@ -341,11 +341,11 @@ def test_stance_feedforward_adds_the_standing_torques():
     lengths = []
     for e in (plain, held):
         e.reset(seed=0, options=_exact(0.0, (0.0, 0.0)))
-        for step in range(1, 401):
-            _, _, term, _, info = e.step(np.zeros(6))
-            if term:
-                break
-        lengths.append(step)
+        steps, term = 0, False
+        while not term and steps < 400:
+            _, _, term, _, _ = e.step(np.zeros(6))
+            steps += 1
+        lengths.append(steps)
         np.testing.assert_allclose(e.data.ctrl, e.feedforward, atol=1e-12)  # zero action = the feedforward alone
     assert lengths[1] > lengths[0]  # the knees no longer fold at once (it still tips over: no feedback)
 
