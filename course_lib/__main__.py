@@ -185,6 +185,35 @@ def cmd_train(args) -> int:
     return 0
 
 
+def cmd_baseline(args) -> int:
+    """Plain TD3 on an ES-TD3 lesson's env, same networks and TD3 settings, for a step budget."""
+    from .agents.builders import build_agent
+    from .training import train
+
+    lesson = _lesson(args.lesson)
+    helpers = lesson.helpers
+    if not hasattr(helpers, "td3_config"):
+        raise SystemExit(f"error: lesson {lesson.name!r} has no plain-TD3 baseline (only the ES-TD3 lessons do).")
+    if args.steps < 1:
+        raise SystemExit("error: --steps must be a positive number of environment steps.")
+    env = helpers.make_env()
+    agent = build_agent("td3", env, config=helpers.td3_config(), seed=args.seed)
+    run_dir = pathlib.Path(args.run_dir or f"runs/{lesson.pretrained}_td3_baseline_seed{args.seed}")
+    result = train(
+        agent,
+        options=helpers.td3_options(args.steps),
+        checkpoint_dir=run_dir,
+        resume=args.resume,
+        progress_bar=not args.no_progress,
+    )
+    result.info["command"] = "python -m course_lib " + " ".join(shlex.quote(a) for a in args.argv)
+    path = result.save(pathlib.Path(args.output) if args.output else run_dir / "final.result.json")
+    agent.save(run_dir / "final.zip")
+    print(result.summary())
+    print(f"history written to {path}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="python -m course_lib", description="rl-course lessons: train, simulate and evaluate agents."
@@ -212,6 +241,15 @@ def build_parser() -> argparse.ArgumentParser:
         help="once the stop criterion is met, keep training until the agent also passes the lesson's bar",
     )
     p.set_defaults(func=cmd_train)
+
+    p = sub.add_parser("baseline", help="train the plain-TD3 baseline of an ES-TD3 lesson for a step budget")
+    common(p)
+    p.add_argument("--steps", type=int, required=True, help="environment steps (use the ES run's total_env_steps)")
+    p.add_argument("--run-dir", help="checkpoint directory (default runs/<pretrained>_td3_baseline_seed<seed>)")
+    p.add_argument("--resume", action="store_true", help="continue from the last checkpoint in the run directory")
+    p.add_argument("--output", help="where to write the history JSON (default <run-dir>/final.result.json)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar (for logs)")
+    p.set_defaults(func=cmd_baseline)
 
     for name, func, text in (
         ("simulate", cmd_simulate, "run one episode and print its metrics"),

@@ -13,10 +13,11 @@ def run_cli(*args):
 def test_help_lists_the_commands():
     out = run_cli("--help")
     assert out.returncode == 0
-    for word in ("train", "simulate", "evaluate", "list"):
+    for word in ("train", "baseline", "simulate", "evaluate", "list"):
         assert word in out.stdout
     train_help = run_cli("train", "--help").stdout
     assert "--seed" in train_help and "--resume" in train_help and "--publish" in train_help
+    assert "--until-bar" in train_help
 
 
 def test_unknown_lesson_is_a_clear_error():
@@ -53,6 +54,24 @@ def test_short_training_run_and_resume(tmp_path, monkeypatch, capsys):
     assert "6 episodes" in capsys.readouterr().out  # 3 short-mode episodes, then 3 more
     with pytest.raises(SystemExit, match="short mode"):
         main(["train", "watertank", "--seed", "0", "--run-dir", str(run_dir), "--no-progress", "--publish"])
+
+
+def test_td3_baseline_of_the_es_lesson(tmp_path, monkeypatch, capsys):
+    monkeypatch.setenv("COURSE_SHORT", "1")
+    out = tmp_path / "td3.json"
+    assert (
+        main(["baseline", "biped", "--steps", "200", "--run-dir", str(tmp_path / "run"), "--output", str(out), "--no-progress"])
+        == 0
+    )
+    from course_lib.training import TrainingResult
+
+    result = TrainingResult.load(out)
+    assert result.total_steps >= 200 and "GlobalStepCount" in result.stop_reason
+    assert result.info["command"].startswith("python -m course_lib baseline biped --steps 200")
+    with pytest.raises(SystemExit, match="no plain-TD3 baseline"):
+        main(["baseline", "watertank", "--steps", "10"])
+    with pytest.raises(SystemExit, match="positive"):
+        main(["baseline", "biped", "--steps", "0"])
 
 
 def test_simulate_every_lesson_with_a_figure(capsys, tmp_path):
