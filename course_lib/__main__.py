@@ -106,6 +106,8 @@ def cmd_train(args) -> int:
     env = lesson.helpers.make_env()
     agent = build_agent(agent_algorithm(lesson.algorithm), env, config=config, seed=args.seed)
     run_dir = pathlib.Path(args.run_dir or f"runs/{lesson.pretrained}_seed{args.seed}")
+    if args.workers is not None and lesson.algorithm != "es_td3":
+        raise SystemExit(f"error: --workers is for the ES-TD3 lessons; {lesson.name!r} trains one agent on one env.")
     t0 = time.perf_counter()
     stop_condition = None
     if args.until_bar:
@@ -119,6 +121,8 @@ def cmd_train(args) -> int:
         es = {**config["es"], "seed": args.seed, "progress_bar": not args.no_progress, "verbose": 1 if args.no_progress else 0}
         if args.max_episodes:
             es["max_generations"] = args.max_episodes
+        if args.workers is not None:  # the results do not depend on it (every backend gives the same)
+            es.update(parallel_backend="processes" if args.workers > 0 else "none", num_workers=max(1, args.workers))
         result = train_es(
             agent,
             lesson.env_id,
@@ -235,6 +239,11 @@ def build_parser() -> argparse.ArgumentParser:
         "--publish", action="store_true", help="if the agent passes the bar, copy it to pretrained/ and update the manifest"
     )
     p.add_argument("--no-progress", action="store_true", help="no progress bar (for logs)")
+    p.add_argument(
+        "--workers",
+        type=int,
+        help="ES-TD3: population evaluation processes (0: in this process); the results are the same for any value",
+    )
     p.add_argument(
         "--until-bar",
         action="store_true",
