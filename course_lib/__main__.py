@@ -202,7 +202,7 @@ def cmd_baseline(args) -> int:
         raise SystemExit("error: --steps must be a positive number of environment steps.")
     env = helpers.make_env()
     agent = build_agent("td3", env, config=helpers.td3_config(), seed=args.seed)
-    run_dir = pathlib.Path(args.run_dir or f"runs/{lesson.pretrained}_td3_baseline_seed{args.seed}")
+    run_dir = pathlib.Path(args.run_dir or f"runs/{lesson.name}_td3_baseline_seed{args.seed}")
     result = train(
         agent,
         options=helpers.td3_options(args.steps),
@@ -254,7 +254,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("baseline", help="train the plain-TD3 baseline of an ES-TD3 lesson for a step budget")
     common(p)
     p.add_argument("--steps", type=int, required=True, help="environment steps (use the ES run's total_env_steps)")
-    p.add_argument("--run-dir", help="checkpoint directory (default runs/<pretrained>_td3_baseline_seed<seed>)")
+    p.add_argument("--run-dir", help="checkpoint directory (default runs/<lesson>_td3_baseline_seed<seed>)")
     p.add_argument("--resume", action="store_true", help="continue from the last checkpoint in the run directory")
     p.add_argument("--output", help="where to write the history JSON (default <run-dir>/final.result.json)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar (for logs)")
