@@ -30,6 +30,8 @@ __all__ = [
     "es_options_for_run",
     "td3_config",
     "td3_options",
+    "COMPARISON_LOGS",
+    "saved_learning_curves",
     "show_3d",
     "fix_random_streams",
     "restore_random_streams",
@@ -188,3 +190,26 @@ def td3_options(env_steps: int, max_steps_per_episode: int = BipedWalkEnv.MAX_ST
         stop_training_criteria="GlobalStepCount",
         stop_training_value=float(env_steps),
     )
+
+
+#: The saved ES-TD3 and plain-TD3 histories (``pretrained/logs/``): seed 0, the same env-step
+#: budget; ``pretrained/logs/README.md`` gives the commands that wrote them.
+COMPARISON_LOGS = {"ES-TD3": "biped_es_td3.es_result.json", "TD3": "biped_td3_baseline.result.json"}
+
+
+def saved_learning_curves() -> dict:
+    """The shipped comparison runs as ``{"ES-TD3": ESResult, "TD3": TrainingResult}``, ready for
+    ``plot_learning_curves``. Raises ``FileNotFoundError`` naming the missing file and the
+    command that writes it."""
+    from ..pretrained import pretrained_dir
+    from ..training import ESResult, TrainingResult
+
+    folder = pretrained_dir() / "logs"
+    commands = {"ES-TD3": "python -m course_lib train biped --seed 0", "TD3": "python -m course_lib baseline biped --seed 0"}
+    curves = {}
+    for (label, name), kind in zip(COMPARISON_LOGS.items(), (ESResult, TrainingResult), strict=True):
+        path = folder / name
+        if not path.is_file():
+            raise FileNotFoundError(f"{path} is missing: it is written by `{commands[label]}` (see {folder / 'README.md'}).")
+        curves[label] = kind.load(path)
+    return curves
