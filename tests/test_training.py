@@ -192,28 +192,13 @@ def test_stop_condition_is_asked_once_per_evaluation_and_can_keep_training(tmp_p
     first = train(small_agent(), options=opts, evaluator=evaluator, checkpoint_dir=tmp_path, progress_bar=False)
     assert first.episodes == 2
     asked.clear()
-    resumed = train(
-        small_agent(),
-        options=opts,
-        evaluator=evaluator,
-        checkpoint_dir=tmp_path,
-        resume=True,
-        progress_bar=False,
-        stop_condition=condition,
-    )
-    assert resumed.episodes == 6 and len(asked) == 3
-    assert (
-        train(
-            small_agent(),
-            options=opts,
-            evaluator=evaluator,
-            checkpoint_dir=tmp_path,
-            resume=True,
-            progress_bar=False,
-            stop_condition=condition,
-        ).episodes
-        == 6
-    )  # done: nothing more to train
+
+    def resume():
+        kw = dict(options=opts, evaluator=evaluator, checkpoint_dir=tmp_path, resume=True, progress_bar=False)
+        return train(small_agent(), stop_condition=condition, **kw)
+
+    assert resume().episodes == 6 and len(asked) == 3
+    assert resume().episodes == 6 and len(asked) == 3  # done: nothing more to train, nothing asked
 
 
 def test_checkpoint_and_resume_keep_experience_and_history(tmp_path):
