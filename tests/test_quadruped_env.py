@@ -153,7 +153,10 @@ def test_observation_layout_while_standing(env):
     x, y, z = env.torso_position
     vx, vy, vz = env.torso_linear_velocity
     np.testing.assert_allclose(obs[0:2], [z / 0.5, y], rtol=1e-5, atol=1e-7)
-    np.testing.assert_allclose(obs[2:6], env.data.qpos[3:7], atol=1e-7)
+    q = env.data.qpos[3:7]
+    half_limits = np.array([0.1745, 0.1745, 0.3491]) / 2
+    np.testing.assert_allclose(obs[2], q[0], atol=1e-7)
+    np.testing.assert_allclose(obs[3:6], q[1:] / np.sin(half_limits), rtol=1e-5, atol=1e-6)
     np.testing.assert_allclose(obs[6:9], np.array([vx, vz, vy]) / 2.0, rtol=1e-5, atol=1e-7)
     np.testing.assert_allclose(obs[9:12], env.torso_angular_velocity / 5.0, rtol=1e-5, atol=1e-7)
     np.testing.assert_allclose(obs[12:20], env.joint_angles / math.pi, rtol=1e-5)
@@ -402,3 +405,20 @@ def test_zero_action_stands_longer_with_the_feedforward():
         return np.mean(lengths)
 
     assert steps(QuadrupedWalkEnv()) > 2 * steps(QuadrupedWalkEnv(stance_feedforward=False))
+
+
+@pytest.mark.parametrize("axis, limit", [(0, 0.1745), (1, 0.1745), (2, 0.3491)])
+def test_quaternion_reads_one_at_the_termination_limit(env, axis, limit):
+    """A tilt to a termination angle about one axis gives +/-1 in that quaternion entry."""
+    env.reset(seed=0)
+    for sign in (1.0, -1.0):
+        half = sign * limit / 2
+        q = np.zeros(4)
+        q[0], q[1 + axis] = np.cos(half), np.sin(half)
+        env.data.qpos[3:7] = q
+        mujoco.mj_forward(env.model, env.data)
+        obs = env.unwrapped._observation()
+        expected = np.zeros(3)
+        expected[axis] = sign
+        np.testing.assert_allclose(obs[3:6], expected, atol=1e-6)
+        assert env.observation_space.contains(obs)

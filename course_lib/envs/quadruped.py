@@ -61,7 +61,8 @@ class QuadrupedWalkEnv(LeggedRobotEnv):
     ======  =====================================================  =====  =====================
     0       torso height z (vertical), torso centre of mass        m      ``DESIRED_HEIGHT``
     1       torso lateral position y                               m      ``LATERAL_SCALE``
-    2-5     torso orientation quaternion (w, x, y, z), world       -      1 (unit quaternion)
+    2-5     torso orientation quaternion (w, x, y, z), world       -      w: 1; x, y, z:
+                                                                                 ``QUATERNION_SCALE``
     6       torso velocity x (forward), world frame                m/s    ``LINEAR_VELOCITY_SCALE``
     7       torso velocity z (vertical), world frame               m/s    ``LINEAR_VELOCITY_SCALE``
     8       torso velocity y (lateral), world frame                m/s    ``LINEAR_VELOCITY_SCALE``
@@ -75,6 +76,13 @@ class QuadrupedWalkEnv(LeggedRobotEnv):
             each averaged over the agent step (impulse / Ts)               (78.5 N)
     36-43   the previous action (normalised torques), joint order  -      1
     ======  =====================================================  =====  =====================
+
+    The quaternion's vector part is divided by the sines of half the termination angles
+    (``QUATERNION_SCALE``: roll, pitch, yaw limits), so that a tilt to a termination limit about
+    one axis reads +/-1. Fed raw, a roll to the +/-10 deg limit is an input of only 0.087: DDPG
+    learned a fast gait that kept tipping over sideways, since the quantity that ends the episode
+    was nearly invisible to its networks next to inputs of order 1. ``w`` stays as it is (1
+    level, above 0.98 in every state the rules let through).
 
     At the standing pose the height entry is 1.0016, the quaternion (1, 0, 0, 0), the hip and
     knee entries -0.262 and 0.524, and, once the robot stands on its feet, each foot's normal
@@ -152,6 +160,8 @@ class QuadrupedWalkEnv(LeggedRobotEnv):
     ANGULAR_VELOCITY_SCALE = 5.0  # rad/s
     JOINT_ANGLE_SCALE = math.pi  # rad
     JOINT_VELOCITY_SCALE = 20.0  # rad/s
+    # quaternion x, y, z at a tilt to the roll, pitch or yaw termination limit (about one axis)
+    QUATERNION_SCALE = np.sin(np.array([ROLL_LIMIT, PITCH_LIMIT, YAW_LIMIT]) / 2.0)
 
     def __init__(
         self,
@@ -201,13 +211,20 @@ class QuadrupedWalkEnv(LeggedRobotEnv):
         # constant torques that hold the stand pose, added to the agent's when stance_feedforward is on
         self.feedforward = self.standing_torques() if self.stance_feedforward else np.zeros(8)
 
-    @staticmethod
-    def _observation_bounds() -> tuple[np.ndarray, np.ndarray]:
-        """Bounds that hold by construction: unit quaternion, non-negative forces, actions."""
+    @classmethod
+    def _observation_bounds(cls) -> tuple[np.ndarray, np.ndarray]:
+        """Bounds that hold by construction: unit quaternion (scaled), non-negative forces, actions."""
         inf = np.inf
-        low = [-inf] * 2 + [-1.0] * 4 + [-inf] * 22 + [0.0] * 8 + [-1.0] * 8
-        high = [inf] * 2 + [1.0] * 4 + [inf] * 22 + [inf] * 8 + [1.0] * 8
+        q = list(1.0 / cls.QUATERNION_SCALE)
+        low = [-inf] * 2 + [-1.0] + [-v for v in q] + [-inf] * 22 + [0.0] * 8 + [-1.0] * 8
+        high = [inf] * 2 + [1.0] + q + [inf] * 22 + [inf] * 8 + [1.0] * 8
         return np.array(low, dtype=np.float32), np.array(high, dtype=np.float32)
+
+    def scaled_quaternion(self) -> np.ndarray:
+        """The torso quaternion as the observation holds it: ``(w, x/s_roll, y/s_pitch, z/s_yaw)``."""
+        q = self.torso_quaternion.copy()
+        q[1:] /= self.QUATERNION_SCALE
+        return q
 
     # ------------------------------------------------------------------ the robot's state
     def _reset_to_key(self) -> None:
@@ -326,7 +343,7 @@ class QuadrupedWalkEnv(LeggedRobotEnv):
         obs = np.concatenate(
             [
                 [z / self.DESIRED_HEIGHT, y / self.LATERAL_SCALE],
-                self.torso_quaternion,
+                self.scaled_quaternion(),
                 np.array([vx, vz, vy]) / self.LINEAR_VELOCITY_SCALE,
                 self.torso_angular_velocity / self.ANGULAR_VELOCITY_SCALE,
                 self.joint_angles / self.JOINT_ANGLE_SCALE,
