@@ -15,6 +15,10 @@ from .envs import register_envs
 # than several threads that compete for the same cores (see benchmarks/README.md).
 # COURSE_TORCH_THREADS=N chooses another number.
 torch.set_num_threads(int(os.environ.get("COURSE_TORCH_THREADS", "1")))
+# Weight decay (the biped's L2 regularisation) drives unused weights towards zero, into the
+# subnormal range, where the CPU's float arithmetic is many times slower: a biped critic's forward
+# pass took 83 ms instead of 6 ms after 250 generations. Subnormals (< 1.2e-38) count as zero.
+torch.set_flush_denormal(True)
 
 register_envs()
 

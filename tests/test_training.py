@@ -257,3 +257,13 @@ def test_seeded_training_is_deterministic():
 
     (r1, w1), (r2, w2) = run(), run()
     assert r1 == r2 and th.equal(w1, w2)
+
+
+def test_import_flushes_subnormal_floats():
+    """Subnormal weights (what weight decay leaves behind) would slow every matmul many times over."""
+    import torch
+
+    import course_lib  # noqa: F401  (sets the flag on import)
+
+    tiny = torch.tensor([1e-39], dtype=torch.float32)  # subnormal in float32
+    assert (tiny * 1.0).item() == 0.0
