@@ -83,7 +83,6 @@ LESSONS: dict[str, Lesson] = {
             episodes=10,
         ),
         module="biped",
-        published=False,  # no agent passes the bar yet: the notebook trains its own
     ),
     "watertank": Lesson(
         name="watertank",
