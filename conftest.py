@@ -1,7 +1,8 @@
 """Test-wide settings: short mode for the notebooks, headless rendering, quiet viewers.
 
-These are set at import time: pytest loads this file before it collects (and nbval starts
-kernels for) the notebooks, and the kernels inherit the environment.
+These are set at import time: pytest loads this root-level file before it collects the tests and
+the notebooks (and before nbval starts their kernels, which inherit the environment), also when
+only one notebook is named on the command line.
 """
 
 import os
