@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import dataclasses
+import math
+import pathlib
 
 import gymnasium as gym
 import numpy as np
@@ -32,6 +34,7 @@ __all__ = [
     "td3_options",
     "COMPARISON_LOGS",
     "saved_learning_curves",
+    "compare_at_budget",
     "show_3d",
     "fix_random_streams",
     "restore_random_streams",
@@ -192,24 +195,58 @@ def td3_options(env_steps: int, max_steps_per_episode: int = BipedWalkEnv.MAX_ST
     )
 
 
-#: The saved ES-TD3 and plain-TD3 histories (``pretrained/logs/``): seed 0, the same env-step
-#: budget; ``pretrained/logs/README.md`` gives the commands that wrote them.
-COMPARISON_LOGS = {"ES-TD3": "biped_es_td3.es_result.json", "TD3": "biped_td3_baseline.result.json"}
+#: The saved runs of the ES-TD3 vs TD3 comparison, seed 0, under ``pretrained/``: the published
+#: agent's own ES history, and the plain-TD3 baseline's (``pretrained/logs/README.md`` says how
+#: each was made).
+COMPARISON_LOGS = {"ES-TD3": "biped_es_td3.result.json", "TD3": "logs/biped_td3_baseline.result.json"}
+_COMPARISON_COMMANDS = {
+    "ES-TD3": "python -m course_lib train biped --seed 0 --until-bar --publish",
+    "TD3": "python -m course_lib baseline biped --seed 0 --steps 100000",
+}
 
 
-def saved_learning_curves() -> dict:
+def saved_learning_curves(directory=None) -> dict:
     """The shipped comparison runs as ``{"ES-TD3": ESResult, "TD3": TrainingResult}``, ready for
-    ``plot_learning_curves``. Raises ``FileNotFoundError`` naming the missing file and the
-    command that writes it."""
+    ``plot_learning_curves`` and :func:`compare_at_budget`. Raises ``FileNotFoundError`` naming
+    the missing file and the command that writes it."""
     from ..pretrained import pretrained_dir
     from ..training import ESResult, TrainingResult
 
-    folder = pretrained_dir() / "logs"
-    commands = {"ES-TD3": "python -m course_lib train biped --seed 0", "TD3": "python -m course_lib baseline biped --seed 0"}
+    folder = pathlib.Path(directory) if directory is not None else pretrained_dir()
     curves = {}
     for (label, name), kind in zip(COMPARISON_LOGS.items(), (ESResult, TrainingResult), strict=True):
         path = folder / name
         if not path.is_file():
-            raise FileNotFoundError(f"{path} is missing: it is written by `{commands[label]}` (see {folder / 'README.md'}).")
+            raise FileNotFoundError(
+                f"{path} is missing: it is written by `{_COMPARISON_COMMANDS[label]}` (see {folder / 'logs' / 'README.md'})."
+            )
         curves[label] = kind.load(path)
     return curves
+
+
+def compare_at_budget(curves: dict, budget: int | None = None) -> dict:
+    """What each run had reached within ``budget`` environment steps (default: the smaller of the
+    runs' totals, so that both are judged on the same budget).
+
+    For an ES run: the best generation reward so far and the last moving average; for a gradient
+    run: the best episode return so far and the last moving average (episodes with exploration
+    noise). Returns ``{"budget": steps, label: {"steps", "best", "average", "count"}}`` where
+    ``count`` is the number of generations or episodes within the budget."""
+    totals = {}
+    for label, r in curves.items():
+        totals[label] = r.total_env_steps if hasattr(r, "generations") else (r.total_steps_at_episode or [0])[-1]
+    budget = int(min(totals.values()) if budget is None else budget)
+    if budget < 1:
+        raise ValueError(f"budget must be a positive number of environment steps, got {budget}.")
+    out: dict = {"budget": budget}
+    for label, r in curves.items():
+        if hasattr(r, "generations"):
+            steps, best, avg = r.column("total_env_steps"), r.best_fitnesses, r.average_rewards
+        else:
+            steps, best, avg = r.total_steps_at_episode, r.episode_rewards, r.average_rewards
+        n = int(np.searchsorted(np.asarray(steps), budget, side="right"))
+        if n == 0:
+            out[label] = {"steps": 0, "best": math.nan, "average": math.nan, "count": 0}
+        else:
+            out[label] = {"steps": int(steps[n - 1]), "best": float(np.max(best[:n])), "average": float(avg[n - 1]), "count": n}
+    return out
