@@ -1,5 +1,7 @@
 """Lesson 3's helpers: recorded episodes, the success bar, the run options and the figures."""
 
+import math
+
 import matplotlib
 
 matplotlib.use("Agg")
@@ -123,3 +125,31 @@ def test_plots_return_figures(recorded):
     plt.close(fig)
     with pytest.raises(TypeError):
         plot_learning_curves({"bad": object()})
+
+
+def test_compare_at_budget_by_hand():
+    es, td3 = _tiny_results()  # ES: best 5, 9, 12 at 120, 260, 400 steps; TD3: 2, 4, 7 at 50, 80, 280
+    at = biped.compare_at_budget({"ES-TD3": es, "TD3": td3})
+    assert at["budget"] == 280  # the smaller total: both judged on the same budget
+    assert at["ES-TD3"] == {"steps": 260, "best": 9.0, "average": 7.0, "count": 2}  # window 2: (5 + 9) / 2
+    assert at["TD3"] == {"steps": 280, "best": 7.0, "average": 5.5, "count": 3}
+    early = biped.compare_at_budget({"ES-TD3": es, "TD3": td3}, budget=100)
+    assert early["ES-TD3"]["count"] == 0 and math.isnan(early["ES-TD3"]["best"])
+    assert early["TD3"] == {"steps": 80, "best": 4.0, "average": 3.0, "count": 2}
+    with pytest.raises(ValueError, match="positive"):
+        biped.compare_at_budget({"ES-TD3": es, "TD3": td3}, budget=0)
+
+
+def test_saved_learning_curves_name_the_missing_file(tmp_path):
+    with pytest.raises(FileNotFoundError, match=r"biped_es_td3.result.json is missing.*course_lib train biped"):
+        biped.saved_learning_curves(tmp_path)
+
+
+def test_shipped_comparison_logs_share_a_budget():
+    curves = biped.saved_learning_curves()
+    assert curves["ES-TD3"].generations and curves["TD3"].episode_rewards
+    at = biped.compare_at_budget(curves)
+    td3_total = curves["TD3"].total_steps_at_episode[-1]
+    assert at["budget"] == min(td3_total, curves["ES-TD3"].total_env_steps)
+    assert at["budget"] >= 50_000  # a real budget, not a token one
+    assert curves["TD3"].info["command"].startswith("python -m course_lib baseline biped --seed 0 --steps ")
