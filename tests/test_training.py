@@ -261,9 +261,7 @@ def test_seeded_training_is_deterministic():
 
 def test_import_flushes_subnormal_floats():
     """Subnormal weights (what weight decay leaves behind) would slow every matmul many times over."""
-    import torch
-
-    import course_lib  # noqa: F401  (sets the flag on import)
+    import torch  # course_lib, imported above, set the flag
 
     tiny = torch.tensor([1e-39], dtype=torch.float32)  # subnormal in float32
     assert (tiny * 1.0).item() == 0.0
