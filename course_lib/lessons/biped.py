@@ -201,7 +201,7 @@ def td3_options(env_steps: int, max_steps_per_episode: int = BipedWalkEnv.MAX_ST
 COMPARISON_LOGS = {"ES-TD3": "biped_es_td3.result.json", "TD3": "logs/biped_td3_baseline.result.json"}
 _COMPARISON_COMMANDS = {
     "ES-TD3": "python -m course_lib train biped --seed 0 --until-bar --publish",
-    "TD3": "python -m course_lib baseline biped --seed 0 --steps 100000",
+    "TD3": "python -m course_lib baseline biped --seed 0 --steps 74120",
 }
 
 
