@@ -232,18 +232,17 @@ def compare_at_budget(curves: dict, budget: int | None = None) -> dict:
     run: the best episode return so far and the last moving average (episodes with exploration
     noise). Returns ``{"budget": steps, label: {"steps", "best", "average", "count"}}`` where
     ``count`` is the number of generations or episodes within the budget."""
-    totals = {}
-    for label, r in curves.items():
-        totals[label] = r.total_env_steps if hasattr(r, "generations") else (r.total_steps_at_episode or [0])[-1]
-    budget = int(min(totals.values()) if budget is None else budget)
+    def series(r):  # env steps by the end of each generation or episode, its reward, the moving average
+        if hasattr(r, "generations"):
+            return r.column("total_env_steps"), r.best_fitnesses, r.average_rewards
+        return r.total_steps_at_episode, r.episode_rewards, r.average_rewards
+
+    runs = {label: series(r) for label, r in curves.items()}
+    budget = int(min((steps or [0])[-1] for steps, _, _ in runs.values()) if budget is None else budget)
     if budget < 1:
         raise ValueError(f"budget must be a positive number of environment steps, got {budget}.")
     out: dict = {"budget": budget}
-    for label, r in curves.items():
-        if hasattr(r, "generations"):
-            steps, best, avg = r.column("total_env_steps"), r.best_fitnesses, r.average_rewards
-        else:
-            steps, best, avg = r.total_steps_at_episode, r.episode_rewards, r.average_rewards
+    for label, (steps, best, avg) in runs.items():
         n = int(np.searchsorted(np.asarray(steps), budget, side="right"))
         if n == 0:
             out[label] = {"steps": 0, "best": math.nan, "average": math.nan, "count": 0}
