@@ -12,6 +12,7 @@ from course_lib.envs.quadruped import JOINTS, LEGS, TERMINATION_RULES, Quadruped
 MODEL = Path(__file__).resolve().parents[1] / "models" / "quadruped" / "quadruped.xml"
 L, FOOT_RADIUS = 0.35, 0.025
 STAND_HEIGHT = 2 * L * math.cos(0.8234) + FOOT_RADIUS  # 0.50081 m
+HIP_X, HIP_Y = 0.25, 0.25  # hips at (+/-HIP_X, +/-HIP_Y, 0) in the torso frame: a 0.5 m x 0.5 m stance
 
 
 @pytest.fixture(scope="module")
@@ -64,7 +65,11 @@ def test_model_structure():
     np.testing.assert_allclose(m.actuator_ctrlrange, [[-10, 10]] * 8)
     assert round(0.025 / m.opt.timestep) * m.opt.timestep == pytest.approx(0.025) and m.opt.timestep <= 0.005
     torso = m.geom("torso")
-    np.testing.assert_allclose(torso.size, [0.3, 0.15, 0.05])
+    np.testing.assert_allclose(torso.size, [0.3, HIP_Y - 0.025, 0.05])  # hips just outside its sides
+    for leg in LEGS:
+        sx = 1 if leg.startswith("front") else -1
+        sy = 1 if leg.endswith("left") else -1
+        np.testing.assert_allclose(m.body(f"{leg}_thigh").pos, [sx * HIP_X, sy * HIP_Y, 0])
     assert m.body("torso").mass[0] == pytest.approx(6.0) and mujoco.mj_getTotalmass(m) == pytest.approx(8.0)
     for leg in LEGS:
         foot = m.geom(f"{leg}_foot")
@@ -193,15 +198,22 @@ def test_velocity_frames_in_free_flight(env):
 
 
 def test_observations_stay_about_normalised_under_random_torques(env):
+    """Every entry stays about in [-1, 1] while the rules let the episode go on; the observation
+    of the step that ends it may overshoot (a tilt past its limit, the impact of a crash) but stays
+    in the space and of order 1."""
     rng = np.random.default_rng(0)
-    seen = []
+    seen, final = [], []
+
+    def record(obs, term):
+        assert env.observation_space.contains(obs)
+        (final if term else seen).append(obs)
+
     for seed in range(20):
         obs, _ = env.reset(seed=seed)
-        seen.append(obs)
+        record(obs, False)
         for _ in range(100):
             obs, _, term, trunc, _ = env.step(rng.uniform(-1, 1, 8))
-            assert env.observation_space.contains(obs)
-            seen.append(obs)
+            record(obs, term)
             if term or trunc:
                 break
     # and longer episodes: random torques on top of the standing controller
@@ -211,13 +223,14 @@ def test_observations_stay_about_normalised_under_random_torques(env):
         for _ in range(150):
             a = np.clip(stand_pd_action(env, feedforward=ff) + rng.uniform(-0.5, 0.5, 8), -1, 1)
             obs, _, term, trunc, _ = env.step(a)
-            seen.append(obs)
+            record(obs, term)
             if term or trunc:
                 break
-    seen = np.abs(np.array(seen))
-    assert len(seen) > 250
+    seen, final = np.abs(np.array(seen)), np.abs(np.array(final))
+    assert len(seen) > 250 and len(final) >= 15
     assert seen.max() <= 1.5, np.argmax(seen.max(axis=0))
     assert np.percentile(seen, 99) <= 1.1
+    assert final.max() <= 3.0, np.argmax(final.max(axis=0))
 
 
 # ---------------------------------------------------------------------------- reward

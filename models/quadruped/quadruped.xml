@@ -46,11 +46,11 @@
     <body name="torso" pos="0 0 0.50081196" childclass="quadruped">
       <freejoint name="root"/>
       <camera name="track" mode="trackcom" pos="0.4 -2.2 0.35" xyaxes="1 0 0 0 0.15 1"/>
-      <geom name="torso" type="box" size="0.3 0.15 0.05" mass="6" conaffinity="1" rgba="0.3 0.45 0.65 1"/>
+      <geom name="torso" type="box" size="0.3 0.225 0.05" mass="6" conaffinity="1" rgba="0.3 0.45 0.65 1"/>
       <site name="head" pos="0.3 0 0"/>
       <site name="tail" pos="-0.3 0 0"/>
 
-      <body name="front_left_thigh" pos="0.25 0.175 0">
+      <body name="front_left_thigh" pos="0.25 0.25 0">
         <joint name="front_left_hip" class="hip"/>
         <geom name="front_left_thigh" class="thigh"/>
         <body name="front_left_shank" pos="0 0 -0.35">
@@ -61,7 +61,7 @@
         </body>
       </body>
 
-      <body name="front_right_thigh" pos="0.25 -0.175 0">
+      <body name="front_right_thigh" pos="0.25 -0.25 0">
         <joint name="front_right_hip" class="hip"/>
         <geom name="front_right_thigh" class="thigh"/>
         <body name="front_right_shank" pos="0 0 -0.35">
@@ -72,7 +72,7 @@
         </body>
       </body>
 
-      <body name="rear_left_thigh" pos="-0.25 0.175 0">
+      <body name="rear_left_thigh" pos="-0.25 0.25 0">
         <joint name="rear_left_hip" class="hip"/>
         <geom name="rear_left_thigh" class="thigh"/>
         <body name="rear_left_shank" pos="0 0 -0.35">
@@ -83,7 +83,7 @@
         </body>
       </body>
 
-      <body name="rear_right_thigh" pos="-0.25 -0.175 0">
+      <body name="rear_right_thigh" pos="-0.25 -0.25 0">
         <joint name="rear_right_hip" class="hip"/>
         <geom name="rear_right_thigh" class="thigh"/>
         <body name="rear_right_shank" pos="0 0 -0.35">
