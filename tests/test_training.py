@@ -201,6 +201,35 @@ def test_stop_condition_is_asked_once_per_evaluation_and_can_keep_training(tmp_p
     assert resume().episodes == 6 and len(asked) == 3  # done: nothing more to train, nothing asked
 
 
+@pytest.mark.parametrize("interval, expected", [(0.0, [1, 2, 3, 4]), (3600.0, [1, 4])])
+def test_checkpoint_min_interval_skips_checkpoints_but_keeps_the_last(tmp_path, monkeypatch, interval, expected):
+    """Checkpoints due sooner than ``checkpoint_min_interval_s`` after the last one are skipped;
+    the one at the end of training is always written."""
+    from course_lib.training.callbacks import TrainingMonitor
+
+    written = []
+    save = TrainingMonitor.save_checkpoint
+
+    def counting(self):
+        written.append(self.result.episodes)
+        return save(self)
+
+    monkeypatch.setattr(TrainingMonitor, "save_checkpoint", counting)
+    opts = TrainingOptions(
+        max_episodes=4, max_steps_per_episode=50, stop_training_criteria="None",
+        checkpoint_frequency=1, checkpoint_min_interval_s=interval,
+    )
+    result = train(small_agent(), options=opts, checkpoint_dir=tmp_path, progress_bar=False)
+    assert result.episodes == 4 and written == expected
+    assert TrainingResult.load(tmp_path / "result.json").episodes == 4
+
+
+@pytest.mark.parametrize("bad", [-1.0, math.nan])
+def test_checkpoint_min_interval_must_be_a_nonnegative_number(bad):
+    with pytest.raises(ValueError, match="checkpoint_min_interval_s"):
+        TrainingOptions(checkpoint_min_interval_s=bad)
+
+
 def test_checkpoint_and_resume_keep_experience_and_history(tmp_path):
     opts = TrainingOptions(max_episodes=2, max_steps_per_episode=100, stop_training_criteria="None", checkpoint_frequency=1)
     agent = small_agent()

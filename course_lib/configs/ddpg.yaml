@@ -25,6 +25,7 @@ course_lib/QuadrupedWalk-v0:
     stop_training_criteria: EvaluationStatistic
     stop_training_value: 300.0
     checkpoint_frequency: 25
+    checkpoint_min_interval_s: 120   # the 1e6-transition replay buffer is ~400 MB to write
   evaluator:
     evaluation_frequency: 25
     num_episodes: 5

@@ -68,6 +68,7 @@ class TrainingMonitor(BaseCallback):
         self.show_progress = progress_bar
         self._bar = None
         self._checkpoint_due = False
+        self._last_checkpoint = -math.inf  # perf_counter() of the last checkpoint written
         self._reset_episode()
 
     # ------------------------------------------------------------------ episode bookkeeping
@@ -167,7 +168,8 @@ class TrainingMonitor(BaseCallback):
             if self.checkpoint_dir is not None:
                 self.save_checkpoint()
         elif self.checkpoint_dir is not None and r.episodes % o.checkpoint_frequency == 0:
-            self._checkpoint_due = True  # written in _on_rollout_end, once the transition is stored
+            if time.perf_counter() - self._last_checkpoint >= o.checkpoint_min_interval_s:
+                self._checkpoint_due = True  # written in _on_rollout_end, once the transition is stored
         return not finished
 
     def _condition_due(self, criterion: str) -> bool:
@@ -189,6 +191,7 @@ class TrainingMonitor(BaseCallback):
         """Agent, replay buffer, history and counters, written so that a crash mid-write is harmless."""
         d = self.checkpoint_dir
         d.mkdir(parents=True, exist_ok=True)
+        self._last_checkpoint = time.perf_counter()
         self.result.wall_time_s = self._wall0 + time.perf_counter() - self._t0
         tmp = d / "tmp"
         tmp.mkdir(exist_ok=True)

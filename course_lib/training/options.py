@@ -62,6 +62,11 @@ class TrainingOptions:
     checkpoint_frequency : int
         Episodes between checkpoints (agent, replay buffer, history) when ``train`` is given a
         checkpoint directory.
+    checkpoint_min_interval_s : float
+        Seconds of training at least between two checkpoints (0: no floor). A checkpoint that
+        falls due sooner is skipped, which keeps a replay buffer of hundreds of megabytes from
+        being written every few seconds while episodes are short; the checkpoint at the end of
+        training is always written. Checkpoints never change what is learnt.
     """
 
     max_episodes: int = 500
@@ -73,6 +78,7 @@ class TrainingOptions:
     save_agent_value: float = math.inf
     save_agent_directory: str = "savedAgents"
     checkpoint_frequency: int = 10
+    checkpoint_min_interval_s: float = 0.0
 
     def __post_init__(self):
         self.stop_training_criteria = _check_criterion(self.stop_training_criteria, "stop_training_criteria")
@@ -82,6 +88,11 @@ class TrainingOptions:
             if int(value) != value or value < 1:
                 raise ValueError(f"TrainingOptions.{name} must be a positive integer, got {value!r}.")
             setattr(self, name, int(value))
+        interval = float(self.checkpoint_min_interval_s)
+        if not interval >= 0:
+            got = self.checkpoint_min_interval_s
+            raise ValueError(f"TrainingOptions.checkpoint_min_interval_s must be >= 0 seconds, got {got!r}.")
+        self.checkpoint_min_interval_s = interval
         for name in ("stop_training_value", "save_agent_value"):
             value = float(getattr(self, name))
             if math.isnan(value):
