@@ -216,8 +216,11 @@ def test_checkpoint_min_interval_skips_checkpoints_but_keeps_the_last(tmp_path, 
 
     monkeypatch.setattr(TrainingMonitor, "save_checkpoint", counting)
     opts = TrainingOptions(
-        max_episodes=4, max_steps_per_episode=50, stop_training_criteria="None",
-        checkpoint_frequency=1, checkpoint_min_interval_s=interval,
+        max_episodes=4,
+        max_steps_per_episode=50,
+        stop_training_criteria="None",
+        checkpoint_frequency=1,
+        checkpoint_min_interval_s=interval,
     )
     result = train(small_agent(), options=opts, checkpoint_dir=tmp_path, progress_bar=False)
     assert result.episodes == 4 and written == expected

@@ -232,6 +232,7 @@ def compare_at_budget(curves: dict, budget: int | None = None) -> dict:
     run: the best episode return so far and the last moving average (episodes with exploration
     noise). Returns ``{"budget": steps, label: {"steps", "best", "average", "count"}}`` where
     ``count`` is the number of generations or episodes within the budget."""
+
     def series(r):  # env steps by the end of each generation or episode, its reward, the moving average
         if hasattr(r, "generations"):
             return r.column("total_env_steps"), r.best_fitnesses, r.average_rewards
