@@ -58,7 +58,7 @@ def test_model_structure():
     for j in JOINTS:
         assert m.joint(j).type == mujoco.mjtJoint.mjJNT_HINGE
         np.testing.assert_allclose(m.joint(j).axis, [0, 1, 0])  # pitch about the lateral axis
-        assert m.joint(j).damping[0] > 0 and m.joint(j).armature[0] > 0
+        assert m.joint(j).damping[0] == pytest.approx(0.5) and m.joint(j).armature[0] > 0  # motor back-EMF, lumped
     assert [m.actuator(i).name for i in range(m.nu)] == list(JOINTS)
     assert [m.joint(m.actuator(a).trnid[0]).name for a in JOINTS] == list(JOINTS)
     np.testing.assert_allclose(m.actuator_gear[:, 0], 1.0)

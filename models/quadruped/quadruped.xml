@@ -21,7 +21,7 @@
   <default>
     <default class="quadruped">
       <geom contype="0" conaffinity="0" condim="3" friction="1.0 0.005 0.0001" rgba="0.25 0.3 0.35 1"/>
-      <joint type="hinge" axis="0 1 0" damping="0.1" armature="0.01"/>
+      <joint type="hinge" axis="0 1 0" damping="0.5" armature="0.01"/>
       <site size="0.015" rgba="1 0.3 0.3 1" group="4"/>
       <motor gear="1" ctrlrange="-10 10"/>
       <default class="hip">
