@@ -21,6 +21,10 @@ import time
 
 __all__ = ["main"]
 
+#: First reset seed of ``--confirm``'s extra evaluation: clear of the CLI's own (0, 1, ...) and of
+#: the tests' (123, ...), so that an agent is not chosen on the episodes it is later judged on.
+CONFIRM_SEED = 10_000
+
 
 def _lesson(name: str):
     from .lessons import LESSONS
@@ -108,6 +112,10 @@ def cmd_train(args) -> int:
     run_dir = pathlib.Path(args.run_dir or f"runs/{lesson.pretrained}_seed{args.seed}")
     if args.workers is not None and lesson.algorithm != "es_td3":
         raise SystemExit(f"error: --workers is for the ES-TD3 lessons; {lesson.name!r} trains one agent on one env.")
+    if args.confirm and not args.until_bar:
+        raise SystemExit("error: --confirm N adds resets to --until-bar's check; give --until-bar as well.")
+    if args.confirm < 0:
+        raise SystemExit(f"error: --confirm takes a number of episodes >= 1, not {args.confirm}.")
     t0 = time.perf_counter()
     stop_condition = None
     if args.until_bar:
@@ -115,6 +123,10 @@ def cmd_train(args) -> int:
         def stop_condition(model):  # the bar on the CLI's own resets (seed 0); the tests draw others
             report = lesson.helpers.evaluate(model, episodes=lesson.bar.episodes, seed=0)
             print(f"stop criterion met at {model.num_timesteps} steps; bar: {report}", flush=True)
+            if report["passed"] and args.confirm:  # and again on fresh resets, against a lucky ten
+                confirm = lesson.helpers.evaluate(model, episodes=args.confirm, seed=CONFIRM_SEED)
+                print(f"confirmation on {args.confirm} resets from seed {CONFIRM_SEED}: {confirm}", flush=True)
+                report = {**report, "passed": confirm["passed"], "confirmation": confirm}
             return report["passed"], report
 
     if lesson.algorithm == "es_td3":  # the evolution-strategy loop over a population of TD3 actors
@@ -151,6 +163,9 @@ def cmd_train(args) -> int:
     result.save(run_dir / "final.result.json")
     print(result.summary())
     report = lesson.helpers.evaluate(agent, episodes=lesson.bar.episodes, seed=0)
+    if args.confirm:
+        confirm = lesson.helpers.evaluate(agent, episodes=args.confirm, seed=CONFIRM_SEED)
+        report = {**report, "passed": report["passed"] and confirm["passed"], "confirmation": confirm}
     print(json.dumps({"bar_passed": report["passed"], "evaluation": report}, indent=2, default=float))
     if not args.publish:
         return 0
@@ -248,6 +263,13 @@ def build_parser() -> argparse.ArgumentParser:
         "--until-bar",
         action="store_true",
         help="once the stop criterion is met, keep training until the agent also passes the lesson's bar",
+    )
+    p.add_argument(
+        "--confirm",
+        type=int,
+        default=0,
+        metavar="N",
+        help=f"with --until-bar: stop only if the agent also passes the bar on N more resets (seeds {CONFIRM_SEED}, ...)",
     )
     p.set_defaults(func=cmd_train)
 

@@ -17,13 +17,22 @@ def test_help_lists_the_commands():
         assert word in out.stdout
     train_help = run_cli("train", "--help").stdout
     assert "--seed" in train_help and "--resume" in train_help and "--publish" in train_help
-    assert "--until-bar" in train_help
+    assert "--until-bar" in train_help and "--confirm" in train_help
 
 
 def test_unknown_lesson_is_a_clear_error():
     out = run_cli("train", "bogus", "--seed", "0")
     assert out.returncode != 0
     assert "unknown lesson 'bogus'" in out.stderr and "watertank" in out.stderr
+
+
+def test_confirm_needs_until_bar_and_a_positive_count(tmp_path):
+    run = ["train", "watertank", "--seed", "0", "--run-dir", str(tmp_path / "run"), "--no-progress"]
+    with pytest.raises(SystemExit, match="give --until-bar as well"):
+        main([*run, "--confirm", "10"])
+    with pytest.raises(SystemExit, match=">= 1, not -3"):
+        main([*run, "--until-bar", "--confirm", "-3"])
+    assert not (tmp_path / "run").exists()  # refused before any training
 
 
 def test_list(capsys):
