@@ -66,12 +66,11 @@ def test_model_structure():
     assert round(0.025 / m.opt.timestep) * m.opt.timestep == pytest.approx(0.025) and m.opt.timestep <= 0.005
     torso = m.geom("torso")
     np.testing.assert_allclose(torso.size, [0.3, HIP_Y - 0.025, 0.05])  # hips just outside its sides
+    assert m.body("torso").mass[0] == pytest.approx(6.0) and mujoco.mj_getTotalmass(m) == pytest.approx(8.0)
     for leg in LEGS:
         sx = 1 if leg.startswith("front") else -1
         sy = 1 if leg.endswith("left") else -1
         np.testing.assert_allclose(m.body(f"{leg}_thigh").pos, [sx * HIP_X, sy * HIP_Y, 0])
-    assert m.body("torso").mass[0] == pytest.approx(6.0) and mujoco.mj_getTotalmass(m) == pytest.approx(8.0)
-    for leg in LEGS:
         foot = m.geom(f"{leg}_foot")
         assert foot.type == mujoco.mjtGeom.mjGEOM_SPHERE and foot.size[0] == pytest.approx(FOOT_RADIUS)
         assert foot.friction[0] == pytest.approx(1.0)
