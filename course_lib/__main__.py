@@ -117,16 +117,20 @@ def cmd_train(args) -> int:
     if args.confirm < 0:
         raise SystemExit(f"error: --confirm takes a number of episodes >= 1, not {args.confirm}.")
     t0 = time.perf_counter()
+
+    def bar_report(model) -> dict:  # the bar on the CLI's own resets (seed 0); the tests draw others
+        report = lesson.helpers.evaluate(model, episodes=lesson.bar.episodes, seed=0)
+        if report["passed"] and args.confirm:  # and again on fresh resets, against a lucky ten
+            confirm = lesson.helpers.evaluate(model, episodes=args.confirm, seed=CONFIRM_SEED)
+            report = {**report, "passed": confirm["passed"], "confirmation": confirm}
+        return report
+
     stop_condition = None
     if args.until_bar:
 
-        def stop_condition(model):  # the bar on the CLI's own resets (seed 0); the tests draw others
-            report = lesson.helpers.evaluate(model, episodes=lesson.bar.episodes, seed=0)
+        def stop_condition(model):
+            report = bar_report(model)
             print(f"stop criterion met at {model.num_timesteps} steps; bar: {report}", flush=True)
-            if report["passed"] and args.confirm:  # and again on fresh resets, against a lucky ten
-                confirm = lesson.helpers.evaluate(model, episodes=args.confirm, seed=CONFIRM_SEED)
-                print(f"confirmation on {args.confirm} resets from seed {CONFIRM_SEED}: {confirm}", flush=True)
-                report = {**report, "passed": confirm["passed"], "confirmation": confirm}
             return report["passed"], report
 
     if lesson.algorithm == "es_td3":  # the evolution-strategy loop over a population of TD3 actors
@@ -162,10 +166,7 @@ def cmd_train(args) -> int:
     agent.save(run_dir / "final.zip")
     result.save(run_dir / "final.result.json")
     print(result.summary())
-    report = lesson.helpers.evaluate(agent, episodes=lesson.bar.episodes, seed=0)
-    if args.confirm:
-        confirm = lesson.helpers.evaluate(agent, episodes=args.confirm, seed=CONFIRM_SEED)
-        report = {**report, "passed": report["passed"] and confirm["passed"], "confirmation": confirm}
+    report = bar_report(agent)
     print(json.dumps({"bar_passed": report["passed"], "evaluation": report}, indent=2, default=float))
     if not args.publish:
         return 0
