@@ -115,7 +115,7 @@ def cmd_train(args) -> int:
     if args.confirm and not args.until_bar:
         raise SystemExit("error: --confirm N adds resets to --until-bar's check; give --until-bar as well.")
     if args.confirm < 0:
-        raise SystemExit(f"error: --confirm takes a number of episodes >= 1, not {args.confirm}.")
+        raise SystemExit(f"error: --confirm takes a number of extra episodes (0, the default, for none), not {args.confirm}.")
     t0 = time.perf_counter()
 
     def bar_report(model) -> dict:  # the bar on the CLI's own resets (seed 0); the tests draw others
@@ -270,7 +270,7 @@ def build_parser() -> argparse.ArgumentParser:
         type=int,
         default=0,
         metavar="N",
-        help=f"with --until-bar: stop only if the agent also passes the bar on N more resets (seeds {CONFIRM_SEED}, ...)",
+        help=f"with --until-bar: stop only if the agent also passes the bar on N more resets (seeds {CONFIRM_SEED}, ...; default 0: none)",
     )
     p.set_defaults(func=cmd_train)
 

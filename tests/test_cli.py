@@ -30,7 +30,7 @@ def test_confirm_needs_until_bar_and_a_positive_count(tmp_path):
     run = ["train", "watertank", "--seed", "0", "--run-dir", str(tmp_path / "run"), "--no-progress"]
     with pytest.raises(SystemExit, match="give --until-bar as well"):
         main([*run, "--confirm", "10"])
-    with pytest.raises(SystemExit, match=">= 1, not -3"):
+    with pytest.raises(SystemExit, match=r"\(0, the default, for none\), not -3"):
         main([*run, "--until-bar", "--confirm", "-3"])
     assert not (tmp_path / "run").exists()  # refused before any training
 
