@@ -270,7 +270,10 @@ def build_parser() -> argparse.ArgumentParser:
         type=int,
         default=0,
         metavar="N",
-        help=f"with --until-bar: stop only if the agent also passes the bar on N more resets (seeds {CONFIRM_SEED}, ...; default 0: none)",
+        help=(
+            f"with --until-bar: stop only if the agent also passes the bar on N more resets "
+            f"(seeds {CONFIRM_SEED}, ...; default 0: none)"
+        ),
     )
     p.set_defaults(func=cmd_train)
 
