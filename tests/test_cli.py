@@ -26,7 +26,7 @@ def test_unknown_lesson_is_a_clear_error():
     assert "unknown lesson 'bogus'" in out.stderr and "watertank" in out.stderr
 
 
-def test_confirm_needs_until_bar_and_a_positive_count(tmp_path):
+def test_confirm_needs_until_bar_and_a_non_negative_count(tmp_path):
     run = ["train", "watertank", "--seed", "0", "--run-dir", str(tmp_path / "run"), "--no-progress"]
     with pytest.raises(SystemExit, match="give --until-bar as well"):
         main([*run, "--confirm", "10"])
