@@ -38,7 +38,7 @@ TERMINATION_RULES = (
 class QuadrupedWalkEnv(LeggedRobotEnv):
     """Make a quadruped walk forward (+x) in a straight line with little torque.
 
-    The robot (``models/quadruped/``): a 0.6 x 0.3 x 0.1 m torso of 6 kg and four legs, each a
+    The robot (``models/quadruped/``): a 0.6 x 0.45 x 0.1 m torso of 6 kg and four legs, each a
     thigh and a shank of ``L = 0.35`` m with a hip and a knee joint pitching about the lateral
     axis; 8 kg in all. 0 rad is a straight leg pointing down; a positive angle swings the part
     below the joint backwards. In the standing pose of the original (hip -0.8234 rad, knee
