@@ -13,7 +13,7 @@ For each lesson in :data:`course_lib.lessons.LESSONS` this measures, in one run:
 It writes ``benchmarks/README.md`` (or ``--output``) and prints the results. Run it from the
 repository root::
 
-    python benchmarks/bench.py                                # full run, 1-2 minutes
+    python benchmarks/bench.py                                # full run, 4-9 minutes
     python benchmarks/bench.py --quick --output bench_quick.md  # smoke run, under 20 s
 
 These are reports, not tests: nothing is asserted about the speeds.
@@ -388,7 +388,7 @@ also wrote this file. For every lesson it measures:
 Run it from the repository root:
 
 ```bash
-python benchmarks/bench.py                                 # full run, 1-2 minutes: rewrites this file
+python benchmarks/bench.py                                 # full run, 4-9 minutes: rewrites this file
 python benchmarks/bench.py --quick --output bench_quick.md  # smoke run, under 20 s
 ```
 
