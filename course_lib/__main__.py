@@ -21,9 +21,10 @@ import time
 
 __all__ = ["main"]
 
-#: First reset seed of ``--confirm``'s extra evaluation: clear of the CLI's own (0, 1, ...) and of
-#: the tests' (123, ...), so that an agent is not chosen on the episodes it is later judged on.
-CONFIRM_SEED = 10_000
+#: First reset seed of ``--confirm``'s extra evaluation: clear of the CLI's own (0, 1, ...), of the
+#: training evaluator's (10000, ...) and of the tests' (900000, ...), so that an agent is not chosen
+#: on the episodes it is later judged on.
+CONFIRM_SEED = 500_000
 
 
 def _lesson(name: str):
@@ -107,8 +108,22 @@ def cmd_train(args) -> int:
 
     lesson = _lesson(args.lesson)
     config = load_config(lesson.algorithm, lesson.env_id)
-    env = lesson.helpers.make_env()
+    env_kwargs = {}
+    if args.original_reward:
+        if lesson.name not in ("quadruped", "biped"):
+            raise SystemExit(f"error: --original-reward is for the legged lessons; {lesson.name!r} has the original's reward.")
+        env_kwargs = {"fall_penalty": 0.0, "roll_weight": 0.0, "extra_alive_bonus": 0.0}
+    env = lesson.helpers.make_env(**env_kwargs)
     agent = build_agent(agent_algorithm(lesson.algorithm), env, config=config, seed=args.seed)
+    if args.init_from:  # a warm start: every network from a saved agent, the rest as configured
+        init = pathlib.Path(args.init_from)
+        if not init.is_file():
+            raise SystemExit(f"error: --init-from {init}: no such agent file (a .zip saved by SB3).")
+        try:
+            agent.set_parameters(str(init), exact_match=True, device="cpu")
+        except Exception as exc:  # SB3 raises several kinds for a wrong or broken file
+            raise SystemExit(f"error: --init-from {init}: not an agent of this lesson's networks ({exc}).") from None
+        config["es"] = {**config.get("es", {}), **config.get("warm_start_es", {})}
     run_dir = pathlib.Path(args.run_dir or f"runs/{lesson.pretrained}_seed{args.seed}")
     if args.workers is not None and lesson.algorithm != "es_td3":
         raise SystemExit(f"error: --workers is for the ES-TD3 lessons; {lesson.name!r} trains one agent on one env.")
@@ -118,19 +133,28 @@ def cmd_train(args) -> int:
         raise SystemExit(f"error: --confirm takes a number of extra episodes (0, the default, for none), not {args.confirm}.")
     t0 = time.perf_counter()
 
-    def bar_report(model) -> dict:  # the bar on the CLI's own resets (seed 0); the tests draw others
-        report = lesson.helpers.evaluate(model, episodes=lesson.bar.episodes, seed=0)
+    def bar_report(model, early: bool = False) -> dict:  # the bar on the CLI's own resets (seed 0); the tests draw others
+        kwargs = {"stop_early": True} if early and lesson.name in ("quadruped", "biped") else {}
+        report = lesson.helpers.evaluate(model, episodes=lesson.bar.episodes, seed=0, **kwargs)
         if report["passed"] and args.confirm:  # and again on fresh resets, against a lucky ten
-            confirm = lesson.helpers.evaluate(model, episodes=args.confirm, seed=CONFIRM_SEED)
+            confirm = lesson.helpers.evaluate(model, episodes=args.confirm, seed=CONFIRM_SEED, **kwargs)
             report = {**report, "passed": confirm["passed"], "confirmation": confirm}
         return report
 
     stop_condition = None
     if args.until_bar:
+        checks_dir = run_dir / "checks"
 
         def stop_condition(model):
-            report = bar_report(model)
-            print(f"stop criterion met at {model.num_timesteps} steps; bar: {report}", flush=True)
+            report = bar_report(model, early=True)
+            checks_dir.mkdir(parents=True, exist_ok=True)
+            model.save(checks_dir / f"step{model.num_timesteps}.zip")  # every agent asked about, to compare later
+            brief = {k: report.get(k) for k in ("passed", "episodes", "falls", "mean_return", "best_return", "min_travel_m")}
+            if "noisy" in report:
+                brief["noisy_falls"] = report["noisy"]["falls"]
+            if "confirmation" in report:
+                brief["confirmation_falls"] = report["confirmation"]["falls"]
+            print(f"stop criterion met at {model.num_timesteps} steps; bar: {json.dumps(brief, default=float)}", flush=True)
             return report["passed"], report
 
     if lesson.algorithm == "es_td3":  # the evolution-strategy loop over a population of TD3 actors
@@ -143,6 +167,7 @@ def cmd_train(args) -> int:
             agent,
             lesson.env_id,
             ESTrainingOptions.from_dict(es),
+            env_kwargs=env_kwargs,
             checkpoint_dir=run_dir,
             resume=args.resume,
             stop_condition=stop_condition,
@@ -256,6 +281,16 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--no-progress", action="store_true", help="no progress bar (for logs)")
     p.add_argument(
+        "--original-reward",
+        action="store_true",
+        help="legged lessons: train on the original example's reward (the course's added terms at 0)",
+    )
+    p.add_argument(
+        "--init-from",
+        metavar="AGENT_ZIP",
+        help="warm start: the networks from a saved agent of this lesson (ES-TD3: with the config's warm_start_es options)",
+    )
+    p.add_argument(
         "--workers",
         type=int,
         help="ES-TD3: population evaluation processes (0: in this process); the results are the same for any value",
@@ -310,8 +345,12 @@ def main(argv=None) -> int:
     if hasattr(args, "threads"):
         _set_threads(args.threads)
     import course_lib  # noqa: F401  (registers the environments)
+    from course_lib.training import CheckpointError
 
-    return args.func(args)
+    try:
+        return args.func(args)
+    except CheckpointError as exc:
+        raise SystemExit(f"error: {exc}") from None
 
 
 if __name__ == "__main__":

@@ -259,7 +259,8 @@ def test_reward_terms_sum_to_the_reward(env):
     for _ in range(40):
         a = np.clip(stand_pd_action(env, kp=KP, kd=KD) + rng.uniform(-0.2, 0.2, 6), -1, 1)
         _, r, term, _, info = env.step(a)
-        assert r == pytest.approx(sum(info[k] for k in keys), abs=1e-12)
+        added = ("fall_penalty", "roll_penalty", "extra_alive_bonus")  # the course's (tests/test_legged_rewards.py)
+        assert r == pytest.approx(sum(info[k] for k in keys + added), abs=1e-12)
         x, y, z = info["torso_position"]
         assert info["forward_velocity"] == pytest.approx((x - x_before) / 0.025, rel=1e-9, abs=1e-12)
         assert info["lateral_penalty"] == pytest.approx(-3 * y**2) and y != 0

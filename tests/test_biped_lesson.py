@@ -141,7 +141,7 @@ def test_compare_at_budget_by_hand():
 
 
 def test_saved_learning_curves_name_the_missing_file(tmp_path):
-    with pytest.raises(FileNotFoundError, match=r"biped_es_td3.result.json is missing.*course_lib train biped"):
+    with pytest.raises(FileNotFoundError, match=r"biped_es_td3_original_reward.result.json is missing.*course_lib train biped"):
         biped.saved_learning_curves(tmp_path)
 
 

@@ -102,3 +102,18 @@ def test_unpublished_lesson_says_how_to_train(capsys):
         if not lesson.published:
             with pytest.raises(SystemExit, match=f"train {name} --seed 0"):
                 main(["simulate", name])
+
+
+def test_resume_from_a_corrupted_checkpoint_names_the_file_and_what_to_do(tmp_path, monkeypatch, capsys):
+    from course_lib.__main__ import main
+
+    monkeypatch.setenv("COURSE_SHORT", "1")
+    run_dir = tmp_path / "run"
+    assert main(["train", "watertank", "--seed", "0", "--run-dir", str(run_dir), "--no-progress"]) == 0
+    agent_zip = run_dir / "agent.zip"
+    assert agent_zip.is_file()
+    agent_zip.write_bytes(agent_zip.read_bytes()[: agent_zip.stat().st_size // 2])  # cut short
+    with pytest.raises(SystemExit) as exc:
+        main(["train", "watertank", "--seed", "0", "--run-dir", str(run_dir), "--resume", "--no-progress"])
+    message = str(exc.value)
+    assert str(run_dir) in message and "cannot be read" in message and "Delete the folder" in message

@@ -243,7 +243,9 @@ def test_reward_terms_sum_to_the_reward(env):
         a = np.clip(stand_pd_action(env, feedforward=ff) + rng.uniform(-0.2, 0.2, 8), -1, 1)
         _, r, term, _, info = env.step(a)
         keys = ("forward_velocity", "alive_bonus", "height_penalty", "pitch_penalty", "control_penalty")
-        assert r == pytest.approx(sum(info[k] for k in keys), abs=1e-12)
+        added = ("fall_penalty", "roll_penalty", "extra_alive_bonus")  # the course's (tests/test_legged_rewards.py)
+        assert r == pytest.approx(sum(info[k] for k in keys + added), abs=1e-12)
+        assert info["roll_penalty"] == pytest.approx(-env.roll_weight * info["torso_orientation_rpy"][0] ** 2)
         x, _, z = info["torso_position"]
         assert info["forward_velocity"] == pytest.approx((x - x_before) / 0.025, rel=1e-9, abs=1e-12)
         assert info["alive_bonus"] == pytest.approx(25 * 0.025 / 10)

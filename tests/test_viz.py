@@ -48,6 +48,8 @@ MJCF = """
 </mujoco>
 """
 VISIBLE = {"floor", "box_geom", "ball_geom", "capsule_geom", "cylinder_geom", "tetra_geom"}
+# in meshcat a floor plane is the checker of MuJoCo's renders: two meshes, its light and dark squares
+MESHCAT_OBJECTS = (VISIBLE - {"floor"}) | {"floor_light", "floor_dark"}
 MOVING_BODIES = {"box", "ball", "arm", "tetra"}
 STEPS = 50
 
@@ -164,7 +166,7 @@ def scene(model):
 
 def test_meshcat_scene_has_one_object_per_visible_geom(scene):
     names = {path.rsplit("/", 1)[-1] for path in scene.objects}
-    assert len(scene.objects) == len(VISIBLE) and names == VISIBLE
+    assert len(scene.objects) == len(MESHCAT_OBJECTS) and names == MESHCAT_OBJECTS
     assert "/meshcat/mujoco/box/box_geom" in scene.objects  # geoms hang below their body's node
 
 
@@ -185,7 +187,7 @@ def test_meshcat_to_html_offline(tmp_path, scene, trajectory):
     html = path.read_text(encoding="utf-8")
     assert path.stat().st_size > 100_000 and "<html" in html and "MeshCat.Viewer" in html
     commands = html_commands(html)
-    assert sum(c["type"] == "set_object" for c in commands) == len(VISIBLE)
+    assert sum(c["type"] == "set_object" for c in commands) == len(MESHCAT_OBJECTS)
     assert sum(c["type"] == "set_animation" for c in commands) == 1
 
 
@@ -203,7 +205,7 @@ def test_meshcat_live_server_never_blocks(tmp_path, model, trajectory):
         assert scene.url in cell.data
         path = finishes_within(10, lambda: scene.to_html(tmp_path / "live.html"))  # the server's static_html()
         commands = html_commands(path.read_text(encoding="utf-8"))
-        assert sum(c["type"] == "set_object" for c in commands) == len(VISIBLE)
+        assert sum(c["type"] == "set_object" for c in commands) == len(MESHCAT_OBJECTS)
     finally:
         scene.close()
 

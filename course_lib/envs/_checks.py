@@ -11,8 +11,10 @@ __all__ = ["check_action"]
 def check_action(space: spaces.Box, action, env_name: str, rtol: float = 1e-6) -> np.ndarray:
     """Return ``action`` as a float64 array after checking shape, finiteness and bounds.
 
-    Raises ``ValueError`` with a message that says what was expected. Actions are never
-    clipped: an agent that sends values outside the action space has a bug worth seeing.
+    Raises ``ValueError`` with a message that says what was expected: an agent that sends values
+    outside the action space has a bug worth seeing. The one exception is float rounding: values
+    beyond a bound by at most ``rtol`` of the range (a float32 policy output, say) are moved onto
+    the bound; nothing further out is ever clipped.
     """
     try:
         a = np.asarray(action, dtype=np.float64)

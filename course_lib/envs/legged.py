@@ -14,11 +14,49 @@ import numpy as np
 
 from .mujoco_base import MujocoLessonEnv, rpy_from_matrix
 
-__all__ = ["LeggedRobotEnv"]
+__all__ = ["ADDED_REWARD_TERMS", "LeggedRobotEnv"]
+
+
+#: The reward terms the course adds to the original's (``info`` keys, each with its sign): a
+#: cost for falling and for rolling, and a bonus for staying up beyond the original's.
+ADDED_REWARD_TERMS = ("fall_penalty", "roll_penalty", "extra_alive_bonus")
 
 
 class LeggedRobotEnv(MujocoLessonEnv):
-    """Torso and joint readings in the domain's words, for every legged lesson."""
+    """Torso and joint readings in the domain's words, for every legged lesson.
+
+    Also the course's additions to the original's reward, set by :meth:`_set_added_reward`:
+
+    * ``fall_penalty``: ``-fall_penalty`` on a step that terminates (any termination rule; never
+      on the time limit), 0 on every other step;
+    * ``roll_penalty``: ``-roll_weight * roll^2``, ``roll`` the torso's roll angle (rad);
+    * ``extra_alive_bonus``: ``extra_alive_bonus`` on every step, on top of the original's
+      ``alive_bonus``.
+
+    All three at 0 give the original's reward exactly.
+    """
+
+    ORIGINAL_REWARD_TERMS: tuple[str, ...] = ()
+    ADDED_REWARD_TERMS = ADDED_REWARD_TERMS
+
+    def _set_added_reward(self, fall_penalty: float, roll_weight: float, extra_alive_bonus: float) -> None:
+        for name, value in (
+            ("fall_penalty", fall_penalty),
+            ("roll_weight", roll_weight),
+            ("extra_alive_bonus", extra_alive_bonus),
+        ):
+            value = float(value)
+            if not np.isfinite(value) or value < 0.0:
+                raise ValueError(f"{name} must be a finite number >= 0 (0 leaves the original's reward); got {value!r}.")
+            setattr(self, name, value)
+
+    def _added_reward_terms(self, terminated: bool) -> dict[str, float]:
+        roll = float(self.torso_orientation_rpy[0])
+        return {
+            "fall_penalty": -self.fall_penalty if terminated else 0.0,
+            "roll_penalty": -self.roll_weight * roll**2,
+            "extra_alive_bonus": self.extra_alive_bonus,
+        }
 
     @property
     def torso_position(self) -> np.ndarray:
@@ -98,8 +136,9 @@ class LeggedRobotEnv(MujocoLessonEnv):
         # forward velocity as the torso's displacement over the step: no credit for shaking
         forward_velocity = (float(self.data.xipos[self._torso][0]) - x_before) / self.SAMPLE_TIME
         terms = self._reward_terms(forward_velocity, a)
-        reward = float(sum(terms.values()))
         reason = self.termination_reason()
         terminated = reason is not None
+        terms.update(self._added_reward_terms(terminated))
+        reward = float(sum(terms.values()))
         truncated = self._steps >= self.MAX_STEPS and not terminated
         return self._observation(), reward, terminated, truncated, self._info(terms, reason)

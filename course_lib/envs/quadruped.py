@@ -24,6 +24,11 @@ FLOOR_GEOM = "floor"
 STAND_KEY = "stand"
 TRACK_CAMERA = "track"
 
+#: The course's additions to the original's reward (see ``LeggedRobotEnv``), as registered:
+FALL_PENALTY = 100.0  # paid once, on a step that ends the episode by a termination rule
+ROLL_WEIGHT = 20.0  # -ROLL_WEIGHT * roll^2 per step
+EXTRA_ALIVE_BONUS = 0.0  # per step, beside the original's alive bonus
+
 #: Termination rules, in the order ``info["termination_reason"]`` reports the first that holds.
 TERMINATION_RULES = (
     "fallen",
@@ -170,9 +175,13 @@ class QuadrupedWalkEnv(LeggedRobotEnv):
         height: int = 480,
         camera: str | int | None = TRACK_CAMERA,
         stance_feedforward: bool = True,
+        fall_penalty: float = FALL_PENALTY,
+        roll_weight: float = ROLL_WEIGHT,
+        extra_alive_bonus: float = EXTRA_ALIVE_BONUS,
     ):
         super().__init__(render_mode=render_mode, width=width, height=height, camera=camera)
         self.stance_feedforward = bool(stance_feedforward)
+        self._set_added_reward(fall_penalty, roll_weight, extra_alive_bonus)
         m = self.model
         name = lambda kind, n: mujoco.mj_name2id(m, kind, n)  # noqa: E731
         self._torso = name(mujoco.mjtObj.mjOBJ_BODY, TORSO_BODY)

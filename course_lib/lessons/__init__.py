@@ -33,7 +33,18 @@ class Lesson:
     notebook: str
     bar: Bar
     module: str
+    training_minutes: tuple[float, float]  # training the agent on 2 CPU cores: typical, worst case
+    training_kind: str = "sb3"  # "sb3": one SB3 off-policy agent (train); "es": the ES-RL loop (train_es)
+    view: dict | None = None  # how the 3-D view frames the robot (MeshcatScene.frame_camera's keywords); None: the whole robot
+    plots: dict | None = None  # the recording's key plots, {title: [series, ...]} (rerun's layout)
+    track: str | None = None  # the body the recording's 3-D camera follows (walking robots)
     published: bool = True  # a pretrained agent that passes the bar ships in pretrained/
+
+    def result_type(self):
+        """The class of this lesson's training history (``TrainingResult`` or ``ESResult``)."""
+        from ..training import ESResult, TrainingResult
+
+        return ESResult if self.training_kind == "es" else TrainingResult
 
     @property
     def helpers(self):
@@ -54,6 +65,9 @@ LESSONS: dict[str, Lesson] = {
             episodes=20,
         ),
         module="ball_balance",
+        training_minutes=(2.5, 5),
+        view={"target_body": "plate", "distance": 1.1, "direction": (0.6, -1.0, 0.8)},  # the plate and the arm, from above
+        plots={"ball on the plate (m)": ["obs/ball_x", "obs/ball_y"], "torques (normalised)": ["action/tau6", "action/tau7"]},
     ),
     "quadruped": Lesson(
         name="quadruped",
@@ -63,11 +77,19 @@ LESSONS: dict[str, Lesson] = {
         pretrained="quadruped_ddpg",
         notebook="02_quadruped_ddpg.ipynb",
         bar=Bar(
-            "mean greedy return >= 190 over 10 random resets, >= 300 on the best, no falls, "
-            "and at least 2 m of forward travel in 10 s",
-            episodes=10,
+            "over 100 random resets, at most 2 falls, mean greedy return >= 190 and >= 300 on the best "
+            "(the original's reward terms), and at least 2 m of forward travel in every episode that "
+            "runs the full 10 s; the same with a relative action noise of 1e-6",
+            episodes=100,
         ),
         module="quadruped",
+        training_minutes=(60, 120),
+        plots={
+            "torso height (m)": ["torso/z"],
+            "torso pitch and roll (rad)": ["torso/pitch", "torso/roll"],
+            "forward velocity (m/s)": ["reward/forward_velocity"],
+        },
+        track="torso",
         published=False,  # no agent passes the bar yet: the notebook trains its own
     ),
     "biped": Lesson(
@@ -78,11 +100,20 @@ LESSONS: dict[str, Lesson] = {
         pretrained="biped_es_td3",
         notebook="03_biped_es_td3.ipynb",
         bar=Bar(
-            "mean greedy return >= 192 over 10 random resets, >= 250 on the best, no falls, "
-            "and at least 1.5 m of forward travel in every episode",
-            episodes=10,
+            "over 100 random resets, at most 2 falls, mean greedy return >= 192 and >= 250 on the best "
+            "(the original's reward terms), and at least 1.5 m of forward travel in every episode that "
+            "runs the full 10 s; the same with a relative action noise of 1e-6",
+            episodes=100,
         ),
         module="biped",
+        training_minutes=(120, 240),
+        plots={
+            "torso height (m)": ["torso/z"],
+            "torso pitch and yaw (rad)": ["torso/pitch", "torso/yaw"],
+            "forward velocity (m/s)": ["reward/forward_velocity"],
+        },
+        track="torso",
+        training_kind="es",
     ),
     "watertank": Lesson(
         name="watertank",
@@ -97,6 +128,7 @@ LESSONS: dict[str, Lesson] = {
             episodes=1,
         ),
         module="watertank",
+        training_minutes=(2, 4),
     ),
 }
 

@@ -5,7 +5,8 @@ from __future__ import annotations
 import gymnasium as gym
 import numpy as np
 
-from .common import episode_series, fix_random_streams, restore_random_streams, show_3d
+from .common import episode_series, fix_random_streams, restore_random_streams
+from .common import show_3d as _show_3d
 
 __all__ = [
     "ENV_ID",
@@ -200,3 +201,11 @@ def plate_closeup(
 # ----------------------------------------------------------------------------------------------
 # Random streams
 # ----------------------------------------------------------------------------------------------
+
+
+def show_3d(model, trajectory, html_path=None, live: bool = False, height: int = 420):
+    """Replay ``trajectory`` in a meshcat scene framed on the robot as this lesson's record says
+    (:attr:`~course_lib.lessons.Lesson.view`); see :func:`~course_lib.lessons.common.show_3d`."""
+    from . import get_lesson
+
+    return _show_3d(model, trajectory, html_path=html_path, live=live, height=height, camera=get_lesson("ball_balance").view)

@@ -10,9 +10,20 @@ import gymnasium as gym
 import numpy as np
 
 from ..envs.biped import JOINTS, BipedWalkEnv, leg_angles, stand_pd_action
-from .common import evaluate_walking, fix_random_streams, legged_trajectory, restore_random_streams, show_3d, simulate_legged
+from ..envs.legged import ADDED_REWARD_TERMS
+from .common import (
+    BAR_ACTION_NOISE,
+    evaluate_walking,
+    fix_random_streams,
+    legged_trajectory,
+    restore_random_streams,
+    simulate_legged,
+)
+from .common import push_test as _push_test
+from .common import show_3d as _show_3d
 
 __all__ = [
+    "push_test",
     "ENV_ID",
     "PRETRAINED",
     "BAR_MEAN_RETURN",
@@ -30,6 +41,7 @@ __all__ = [
     "trajectory_of",
     "record_episode",
     "es_options_for_run",
+    "td3_baseline",
     "td3_config",
     "td3_options",
     "COMPARISON_LOGS",
@@ -45,6 +57,8 @@ PRETRAINED = "biped_es_td3"  # the published agent's name (pretrained/manifest.j
 BAR_MEAN_RETURN = 192.0  # the original's simulated parallel-trained agent earns 192.8 in one episode
 BAR_BEST_RETURN = 250.0  # the original's stop value (a generation reward of 250)
 BAR_TRAVEL = 1.5  # m forward in 10 s, in every episode: the reward must come from walking
+BAR_EPISODES = 100  # random resets the bar is counted over
+BAR_MAX_FALLS = 2  # falls allowed among them
 
 #: One name per entry of the 29-element observation (the table of ``BipedWalkEnv``), in order.
 OBSERVATION_NAMES = (
@@ -58,7 +72,9 @@ OBSERVATION_NAMES = (
 )  # fmt: skip
 ACTION_NAMES = JOINTS  # normalised torques: left_ankle, left_knee, left_hip, right_ankle, ...
 #: The reward terms the env reports in ``info`` (with their signs: they sum to the reward).
-REWARD_TERMS = ("forward_velocity", "lateral_penalty", "height_penalty", "alive_bonus", "control_penalty")
+#: The original example's reward terms: the bar counts the return they sum to.
+ORIGINAL_REWARD_TERMS = ("forward_velocity", "lateral_penalty", "height_penalty", "alive_bonus", "control_penalty")
+REWARD_TERMS = (*ORIGINAL_REWARD_TERMS, *ADDED_REWARD_TERMS)
 _ANGLES = slice(11, 17)  # joint angles in the observation
 _VELOCITIES = slice(17, 23)  # joint velocities in the observation
 _PREVIOUS_ACTION = slice(23, 29)
@@ -82,19 +98,42 @@ def make_env(**kwargs) -> gym.Env:
     return gym.make(ENV_ID, **kwargs)
 
 
-def simulate(agent, env: gym.Env | None = None, seed: int | None = 0, record_qpos: bool = False) -> dict:
+def simulate(
+    agent, env: gym.Env | None = None, seed: int | None = 0, record_qpos: bool = False, action_noise: float = 0.0
+) -> dict:
     """One greedy episode. Arrays over steps: ``t``, ``obs``, ``action``, ``reward``, the reward
-    terms (:data:`REWARD_TERMS`), ``torso_position``, ``torso_rpy``; and ``return``, ``steps``,
-    ``fell`` (terminated early), ``termination_reason``, ``travel`` (forward distance, m) and,
-    if asked, ``qpos``. Rows of ``t``, ``obs``, ``torso_*`` and ``qpos`` are states (the reset's
-    first); those of ``action``, ``reward`` and the terms are steps."""
-    return simulate_legged(agent, env or make_env(), seed, record_qpos, REWARD_TERMS, len(ACTION_NAMES))
+    terms (:data:`REWARD_TERMS`), ``torso_position``, ``torso_rpy``; and ``return`` (the env's
+    reward, the course's), ``original_return`` (the original's terms only), ``steps``, ``fell``
+    (terminated early), ``termination_reason``, ``travel`` (forward distance, m) and, if asked,
+    ``qpos``. Rows of ``t``, ``obs``, ``torso_*`` and ``qpos`` are states (the reset's first);
+    those of ``action``, ``reward`` and the terms are steps. ``action_noise``: a relative
+    perturbation of the actions (see :func:`~course_lib.lessons.common.simulate_legged`)."""
+    return simulate_legged(
+        agent, env or make_env(), seed, record_qpos, REWARD_TERMS, len(ACTION_NAMES), ORIGINAL_REWARD_TERMS, action_noise
+    )
 
 
-def evaluate(agent, episodes: int = 10, seed: int = 0) -> dict:
-    """The lesson's bar: mean greedy return >= 192 and best >= 250 over ``episodes`` random
-    resets (seeds ``seed, seed + 1, ...``), no falls, and at least 1.5 m forward in every one."""
-    return evaluate_walking(agent, simulate, make_env, episodes, seed, BAR_MEAN_RETURN, BAR_BEST_RETURN, BAR_TRAVEL)
+def evaluate(
+    agent, episodes: int = BAR_EPISODES, seed: int = 0, action_noise: float = BAR_ACTION_NOISE, stop_early: bool = False
+) -> dict:
+    """The lesson's bar over ``episodes`` random resets (seeds ``seed, seed + 1, ...``), counted
+    with the original's reward terms: at most ``BAR_MAX_FALLS`` falls, mean return >=
+    ``BAR_MEAN_RETURN`` and best >= ``BAR_BEST_RETURN``, every episode that runs to the time limit
+    walks ``BAR_TRAVEL`` m forward; and the same again with a relative action noise of
+    ``action_noise`` (``report["noisy"]``). ``stop_early``: give up at the first fall too many."""
+    return evaluate_walking(
+        agent,
+        simulate,
+        make_env,
+        episodes,
+        seed,
+        BAR_MEAN_RETURN,
+        BAR_BEST_RETURN,
+        BAR_TRAVEL,
+        BAR_MAX_FALLS,
+        action_noise,
+        stop_early,
+    )
 
 
 class StandingController:
@@ -198,11 +237,35 @@ def td3_options(env_steps: int, max_steps_per_episode: int = BipedWalkEnv.MAX_ST
 #: The saved runs of the ES-TD3 vs TD3 comparison, seed 0, under ``pretrained/``: the published
 #: agent's own ES history, and the plain-TD3 baseline's (``pretrained/logs/README.md`` says how
 #: each was made).
-COMPARISON_LOGS = {"ES-TD3": "biped_es_td3.result.json", "TD3": "logs/biped_td3_baseline.result.json"}
+COMPARISON_LOGS = {"ES-TD3": "stages/biped_es_td3_original_reward.result.json", "TD3": "logs/biped_td3_baseline.result.json"}
 _COMPARISON_COMMANDS = {
-    "ES-TD3": "python -m course_lib train biped --seed 0 --until-bar --publish",
+    "ES-TD3": "python -m course_lib train biped --seed 0 --until-bar --no-progress --workers 0 (with the original's reward)",
     "TD3": "python -m course_lib baseline biped --seed 0 --steps 74120",
 }
+#: Seconds per environment step of the plain-TD3 baseline on one CPU core (the saved run: 74,120
+#: steps in 2,816 s), for the notebook's time estimate.
+TD3_SECONDS_PER_STEP = 2816 / 74120
+
+
+def td3_baseline(es_steps: int, train_now: bool = False, seed: int = 0, progress_bar: bool = True):
+    """Plain TD3 on this env, to set beside an ES-TD3 run of ``es_steps`` environment steps.
+
+    By default (``train_now=False``) the saved baseline run is loaded (its first ``es_steps``
+    steps are what a run of that budget gives). With ``train_now=True`` a TD3 agent with the same
+    networks and TD3 settings trains for ``min(es_steps, saved budget)`` steps, with a progress
+    bar, after printing what that will take. Returns ``(TrainingResult, agent or None)``."""
+    from ..agents import build_agent
+    from ..training import train
+
+    saved = saved_learning_curves()["TD3"]
+    budget = max(1, min(int(es_steps), int(saved.total_steps_at_episode[-1])))
+    if not train_now:
+        return saved, None
+    print(f"training plain TD3 for {budget:,} steps: about {budget * TD3_SECONDS_PER_STEP / 60:.0f} min on one CPU core")
+    env = make_env()
+    agent = build_agent("td3", env, config=td3_config(), seed=seed)
+    result = train(agent, options=td3_options(budget), progress_bar=progress_bar)
+    return result, agent
 
 
 def saved_learning_curves(directory=None) -> dict:
@@ -250,3 +313,17 @@ def compare_at_budget(curves: dict, budget: int | None = None) -> dict:
         else:
             out[label] = {"steps": int(steps[n - 1]), "best": float(np.max(best[:n])), "average": float(avg[n - 1]), "count": n}
     return out
+
+
+def push_test(agent, forces, episodes: int = 3, seed: int = 0, at: float = 3.0, duration: float = 0.1) -> dict:
+    """Push the walking robot sideways with each of ``forces`` (N) for ``duration`` s from ``at``
+    s and count the episodes that keep walking (see :func:`~course_lib.lessons.common.push_test`)."""
+    return _push_test(agent, make_env, forces, episodes=episodes, seed=seed, at=at, duration=duration)
+
+
+def show_3d(model, trajectory, html_path=None, live: bool = False, height: int = 420):
+    """Replay ``trajectory`` in a meshcat scene framed on the robot as this lesson's record says
+    (:attr:`~course_lib.lessons.Lesson.view`); see :func:`~course_lib.lessons.common.show_3d`."""
+    from . import get_lesson
+
+    return _show_3d(model, trajectory, html_path=html_path, live=live, height=height, camera=get_lesson("biped").view)

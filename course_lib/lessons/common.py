@@ -7,9 +7,12 @@ import numpy as np
 __all__ = [
     "after_step",
     "episode_series",
+    "BAR_ACTION_NOISE",
     "evaluate_walking",
+    "walking_report",
     "fix_random_streams",
     "legged_trajectory",
+    "push_test",
     "restore_random_streams",
     "show_3d",
     "simulate_legged",
@@ -38,16 +41,29 @@ def episode_series(run: dict, observation_names, action_names, reward_terms) -> 
     return series
 
 
-def simulate_legged(agent, env, seed, record_qpos: bool, reward_terms, action_dim: int) -> dict:
-    """One greedy episode of a legged robot (see the lessons' ``simulate``)."""
+def simulate_legged(
+    agent, env, seed, record_qpos: bool, reward_terms, action_dim: int, original_terms=None, action_noise: float = 0.0
+) -> dict:
+    """One greedy episode of a legged robot (see the lessons' ``simulate``).
+
+    ``original_terms``: the reward terms of the original example; their sum over the episode is
+    ``original_return`` (the return the bar counts). ``action_noise``: a relative perturbation of
+    each action, ``a (1 + action_noise * n)`` with ``n`` standard normal (drawn from a generator
+    seeded by ``seed``), kept within the action bounds: it stands in for another CPU's float
+    rounding, so that a gait that holds only by one machine's arithmetic shows up.
+    """
     obs, info = env.reset(seed=seed)
     u = env.unwrapped
+    rng = np.random.default_rng(None if seed is None else [int(seed), 7]) if action_noise else None
+    low, high = env.action_space.low, env.action_space.high
     rec = {"t": [info["time"]], "obs": [obs], "torso_position": [info["torso_position"]]}
     rec.update(torso_rpy=[info["torso_orientation_rpy"]], action=[], reward=[], **{k: [] for k in reward_terms})
     rec["qpos"] = [u.data.qpos.copy()] if record_qpos else []
     terminated = truncated = False
     while not (terminated or truncated):
         action, _ = agent.predict(obs, deterministic=True)
+        if rng is not None:
+            action = np.clip(action * (1.0 + action_noise * rng.standard_normal(action.shape)), low, high).astype(action.dtype)
         obs, reward, terminated, truncated, info = env.step(action)
         for key, value in (("t", info["time"]), ("obs", obs), ("action", action), ("reward", reward)):
             rec[key].append(value)
@@ -58,9 +74,11 @@ def simulate_legged(agent, env, seed, record_qpos: bool, reward_terms, action_di
             rec["qpos"].append(u.data.qpos.copy())
     out = {k: np.asarray(v, dtype=float) for k, v in rec.items() if k != "qpos" or record_qpos}
     out["action"] = out["action"].reshape(-1, action_dim)
+    original = [t for t in (original_terms or reward_terms)]
     out.update(
         {
             "return": float(np.sum(rec["reward"])),
+            "original_return": float(sum(np.sum(out[t]) for t in original)) if rec["reward"] else 0.0,
             "steps": len(rec["reward"]),
             "fell": bool(terminated),
             "termination_reason": info.get("termination_reason"),
@@ -118,11 +136,13 @@ def restore_random_streams(state: dict) -> None:
         torch.cuda.set_rng_state_all(state["cuda"])
 
 
-def show_3d(model, trajectory, html_path=None, live: bool = False, height: int = 420):
+def show_3d(model, trajectory, html_path=None, live: bool = False, height: int = 420, camera: dict | None = None):
     """Replay ``trajectory`` in a meshcat scene; optionally write it as a self-contained HTML file.
 
     Returns a display object for a notebook cell: the scene embedded as static HTML (no server, no
-    internet), or with ``live=True`` the live viewer (an iframe onto a local meshcat server). Never
+    internet), or with ``live=True`` the live viewer (an iframe onto a local meshcat server). The
+    view opens at the first frame, framed on the robot (``camera``: keyword arguments of
+    :meth:`~course_lib.viz.meshcat_viz.MeshcatScene.frame_camera`, e.g. the lesson's). Never
     waits for a browser. When meshcat is missing or its server cannot start, prints why and
     returns ``None`` (the HTML file is still written when it can be).
     """
@@ -130,7 +150,7 @@ def show_3d(model, trajectory, html_path=None, live: bool = False, height: int =
 
     try:
         scene = MeshcatScene(model)
-        scene.replay(trajectory)
+        scene.replay(trajectory, camera=camera)
         if html_path is not None:
             print(f"3-D replay written to {scene.to_html(html_path)} (opens offline in any browser)")
     except ViewerUnavailable as exc:
@@ -139,27 +159,139 @@ def show_3d(model, trajectory, html_path=None, live: bool = False, height: int =
     return try_show(scene, height=height, static=not live)
 
 
-def evaluate_walking(agent, simulate, make_env, episodes: int, seed: int, mean_return: float, best_return: float, travel: float):
-    """A walking lesson's bar: mean greedy return >= ``mean_return`` and best >= ``best_return``
-    over ``episodes`` random resets (seeds ``seed, seed + 1, ...``), no falls, and at least
-    ``travel`` m forward in every episode."""
-    env = make_env()
-    try:
-        runs = [simulate(agent, env=env, seed=seed + i) for i in range(episodes)]
-    finally:
-        env.close()
-    returns = [r["return"] for r in runs]
-    distances = [r["travel"] for r in runs]
-    falls = int(sum(r["fell"] for r in runs))
-    passed = float(np.mean(returns)) >= mean_return and max(returns) >= best_return and falls == 0 and min(distances) >= travel
+#: The relative action noise of the bar's second pass (see :func:`simulate_legged`).
+BAR_ACTION_NOISE = 1e-6
+
+
+def walking_report(runs: list[dict], mean_return: float, best_return: float, travel: float, max_falls: int) -> dict:
+    """The walking bar over recorded runs: at most ``max_falls`` falls, mean and best
+    ``original_return`` at least ``mean_return`` / ``best_return``, and every episode that runs
+    to the time limit walks at least ``travel`` m forward."""
+    returns = [r["original_return"] for r in runs]
+    full = [r for r in runs if not r["fell"]]
+    distances = [r["travel"] for r in full]
+    falls = len(runs) - len(full)
+    speeds = [r["travel"] / (r["t"][-1] - r["t"][0]) for r in full]
+    passed = (
+        falls <= max_falls
+        and float(np.mean(returns)) >= mean_return
+        and max(returns) >= best_return
+        and (not distances or min(distances) >= travel)
+    )
+    reasons: dict[str, int] = {}
+    for r in runs:
+        if r["fell"]:
+            reasons[r["termination_reason"]] = reasons.get(r["termination_reason"], 0) + 1
     return {
         "passed": bool(passed),
-        "episodes": episodes,
+        "episodes": len(runs),
+        "falls": falls,
+        "fall_rate": falls / len(runs),
+        "fall_reasons": reasons,
+        "fall_steps": [r["steps"] for r in runs if r["fell"]],
         "mean_return": float(np.mean(returns)),
         "best_return": float(max(returns)),
-        "falls": falls,
-        "min_travel_m": float(min(distances)),
+        "min_return": float(min(returns)),
+        "mean_return_course_reward": float(np.mean([r["return"] for r in runs])),
+        "min_travel_m": float(min(distances)) if distances else float("nan"),
+        "mean_speed_m_s": float(np.mean(speeds)) if speeds else float("nan"),
         "returns": returns,
-        "travel_m": distances,
+        "travel_m": [r["travel"] for r in runs],
         "termination_reasons": [r["termination_reason"] for r in runs],
+    }
+
+
+def evaluate_walking(
+    agent,
+    simulate,
+    make_env,
+    episodes: int,
+    seed: int,
+    mean_return: float,
+    best_return: float,
+    travel: float,
+    max_falls: int,
+    action_noise: float = BAR_ACTION_NOISE,
+    stop_early: bool = False,
+) -> dict:
+    """A walking lesson's bar, over ``episodes`` random resets (seeds ``seed, seed + 1, ...``),
+    counted with the original's reward terms (:func:`walking_report`), and again on the same
+    resets with a relative action noise of ``action_noise`` (``report["noisy"]``; 0 skips it).
+    ``passed`` holds when both pass. ``stop_early``: stop at the first fall past ``max_falls``
+    (the report then counts the episodes run; for checks during training)."""
+    env = make_env()
+    try:
+        runs = []
+        for i in range(episodes):
+            runs.append(simulate(agent, env=env, seed=seed + i))
+            if stop_early and sum(r["fell"] for r in runs) > max_falls:
+                break
+        report = walking_report(runs, mean_return, best_return, travel, max_falls)
+        report["seed"] = seed
+        if action_noise and not (stop_early and not report["passed"]):
+            noisy = [simulate(agent, env=env, seed=seed + i, action_noise=action_noise) for i in range(episodes)]
+            report["noisy"] = {"action_noise": action_noise, **walking_report(noisy, mean_return, best_return, travel, max_falls)}
+            report["passed"] = report["passed"] and report["noisy"]["passed"]
+    finally:
+        env.close()
+    return report
+
+
+def push_test(
+    agent,
+    make_env,
+    forces,
+    episodes: int = 3,
+    seed: int = 0,
+    at: float = 3.0,
+    duration: float = 0.1,
+    body: str = "torso",
+) -> dict:
+    """Push the walking robot sideways and count how often it keeps walking.
+
+    For each force in ``forces`` (N, along +y, the robot's left), ``episodes`` greedy episodes
+    (reset seeds ``seed, seed + 1, ...``): ``duration`` s after ``at`` s the force acts on
+    ``body``'s centre of mass (MuJoCo's ``data.xfrc_applied``), then stops. Returns
+    ``{"force_N": [...], "kept_walking": [[bool, ...], ...], "recovery_rate": [...],
+    "termination_reasons": [[...], ...], "impulse_N_s": [...]}``; an episode counts as kept
+    walking when it runs to the time limit.
+    """
+    import mujoco
+
+    forces = [float(f) for f in forces]
+    if not forces or not all(np.isfinite(forces)):
+        raise ValueError(f"forces must be finite numbers (N), got {forces!r}.")
+    if episodes < 1 or duration <= 0.0 or at < 0.0:
+        raise ValueError("push_test needs episodes >= 1, duration > 0 and at >= 0.")
+    env = make_env()
+    u = env.unwrapped
+    body_id = mujoco.mj_name2id(u.model, mujoco.mjtObj.mjOBJ_BODY, body)
+    if body_id < 0:
+        raise ValueError(f"the model has no body {body!r}.")
+    kept, reasons = [], []
+    try:
+        for force in forces:
+            row, why = [], []
+            for i in range(episodes):
+                obs, _ = env.reset(seed=seed + i)
+                terminated = truncated = False
+                info = {}
+                while not (terminated or truncated):
+                    pushing = at <= u.data.time < at + duration
+                    u.data.xfrc_applied[body_id, 1] = force if pushing else 0.0
+                    action, _ = agent.predict(obs, deterministic=True)
+                    obs, _, terminated, truncated, info = env.step(action)
+                u.data.xfrc_applied[body_id] = 0.0
+                row.append(not terminated)
+                why.append(info.get("termination_reason"))
+            kept.append(row)
+            reasons.append(why)
+    finally:
+        env.close()
+    return {
+        "force_N": forces,
+        "impulse_N_s": [f * duration for f in forces],
+        "kept_walking": kept,
+        "recovery_rate": [float(np.mean(r)) for r in kept],
+        "termination_reasons": reasons,
     }

@@ -8,10 +8,21 @@ from collections.abc import Mapping
 import gymnasium as gym
 import numpy as np
 
+from ..envs.legged import ADDED_REWARD_TERMS
 from ..envs.quadruped import JOINTS, LEGS, QuadrupedWalkEnv, stand_pd_action
-from .common import evaluate_walking, fix_random_streams, legged_trajectory, restore_random_streams, show_3d, simulate_legged
+from .common import (
+    BAR_ACTION_NOISE,
+    evaluate_walking,
+    fix_random_streams,
+    legged_trajectory,
+    restore_random_streams,
+    simulate_legged,
+)
+from .common import push_test as _push_test
+from .common import show_3d as _show_3d
 
 __all__ = [
+    "push_test",
     "ENV_ID",
     "OBSERVATION_NAMES",
     "ACTION_NAMES",
@@ -36,6 +47,8 @@ ENV_ID = "course_lib/QuadrupedWalk-v0"
 BAR_MEAN_RETURN = 190.0  # the older example's bar, over 10 greedy episodes
 BAR_BEST_RETURN = 300.0  # the current example's bar, on the best of them
 BAR_TRAVEL = 2.0  # m forward in 10 s
+BAR_EPISODES = 100  # random resets the bar is counted over
+BAR_MAX_FALLS = 2  # falls allowed among them
 
 #: One name per entry of the 44-element observation (the table of ``QuadrupedWalkEnv``), in order.
 OBSERVATION_NAMES = (
@@ -50,7 +63,9 @@ OBSERVATION_NAMES = (
 )  # fmt: skip
 ACTION_NAMES = JOINTS  # normalised torques, front_left_hip, front_left_knee, front_right_hip, ...
 #: The reward terms the env reports in ``info`` (with their signs: they sum to the reward).
-REWARD_TERMS = ("forward_velocity", "alive_bonus", "height_penalty", "pitch_penalty", "control_penalty")
+#: The original example's reward terms: the bar counts the return they sum to.
+ORIGINAL_REWARD_TERMS = ("forward_velocity", "alive_bonus", "height_penalty", "pitch_penalty", "control_penalty")
+REWARD_TERMS = (*ORIGINAL_REWARD_TERMS, *ADDED_REWARD_TERMS)
 _ANGLES = slice(12, 20)  # joint angles in the observation
 _VELOCITIES = slice(20, 28)  # joint velocities in the observation
 
@@ -59,17 +74,42 @@ def make_env(**kwargs) -> gym.Env:
     return gym.make(ENV_ID, **kwargs)
 
 
-def simulate(agent, env: gym.Env | None = None, seed: int | None = 0, record_qpos: bool = False) -> dict:
+def simulate(
+    agent, env: gym.Env | None = None, seed: int | None = 0, record_qpos: bool = False, action_noise: float = 0.0
+) -> dict:
     """One greedy episode. Arrays over steps: ``t``, ``obs``, ``action``, ``reward``, the reward
-    terms, ``torso_position``, ``torso_rpy``; and ``return``, ``steps``, ``fell``,
-    ``termination_reason``, ``travel`` (forward distance, m) and, if asked, ``qpos``."""
-    return simulate_legged(agent, env or make_env(), seed, record_qpos, REWARD_TERMS, len(ACTION_NAMES))
+    terms (:data:`REWARD_TERMS`), ``torso_position``, ``torso_rpy``; and ``return`` (the env's
+    reward, the course's), ``original_return`` (the original's terms only), ``steps``, ``fell``
+    (terminated early), ``termination_reason``, ``travel`` (forward distance, m) and, if asked,
+    ``qpos``. Rows of ``t``, ``obs``, ``torso_*`` and ``qpos`` are states (the reset's first);
+    those of ``action``, ``reward`` and the terms are steps. ``action_noise``: a relative
+    perturbation of the actions (see :func:`~course_lib.lessons.common.simulate_legged`)."""
+    return simulate_legged(
+        agent, env or make_env(), seed, record_qpos, REWARD_TERMS, len(ACTION_NAMES), ORIGINAL_REWARD_TERMS, action_noise
+    )
 
 
-def evaluate(agent, episodes: int = 10, seed: int = 0) -> dict:
-    """The lesson's bar: mean greedy return >= 190 and best >= 300 over ``episodes`` random resets,
-    no falls, and at least 2 m forward in every episode."""
-    return evaluate_walking(agent, simulate, make_env, episodes, seed, BAR_MEAN_RETURN, BAR_BEST_RETURN, BAR_TRAVEL)
+def evaluate(
+    agent, episodes: int = BAR_EPISODES, seed: int = 0, action_noise: float = BAR_ACTION_NOISE, stop_early: bool = False
+) -> dict:
+    """The lesson's bar over ``episodes`` random resets (seeds ``seed, seed + 1, ...``), counted
+    with the original's reward terms: at most ``BAR_MAX_FALLS`` falls, mean return >=
+    ``BAR_MEAN_RETURN`` and best >= ``BAR_BEST_RETURN``, every episode that runs to the time limit
+    walks ``BAR_TRAVEL`` m forward; and the same again with a relative action noise of
+    ``action_noise`` (``report["noisy"]``). ``stop_early``: give up at the first fall too many."""
+    return evaluate_walking(
+        agent,
+        simulate,
+        make_env,
+        episodes,
+        seed,
+        BAR_MEAN_RETURN,
+        BAR_BEST_RETURN,
+        BAR_TRAVEL,
+        BAR_MAX_FALLS,
+        action_noise,
+        stop_early,
+    )
 
 
 # ----------------------------------------------------------------------------------------------
@@ -201,3 +241,17 @@ def noise_sample(noise, steps: int = QuadrupedWalkEnv.MAX_STEPS, seed: int = 0) 
         return np.array([noise() for _ in range(steps)])
     finally:
         np.random.set_state(state)
+
+
+def push_test(agent, forces, episodes: int = 3, seed: int = 0, at: float = 3.0, duration: float = 0.1) -> dict:
+    """Push the walking robot sideways with each of ``forces`` (N) for ``duration`` s from ``at``
+    s and count the episodes that keep walking (see :func:`~course_lib.lessons.common.push_test`)."""
+    return _push_test(agent, make_env, forces, episodes=episodes, seed=seed, at=at, duration=duration)
+
+
+def show_3d(model, trajectory, html_path=None, live: bool = False, height: int = 420):
+    """Replay ``trajectory`` in a meshcat scene framed on the robot as this lesson's record says
+    (:attr:`~course_lib.lessons.Lesson.view`); see :func:`~course_lib.lessons.common.show_3d`."""
+    from . import get_lesson
+
+    return _show_3d(model, trajectory, html_path=html_path, live=live, height=height, camera=get_lesson("quadruped").view)

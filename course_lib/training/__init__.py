@@ -4,10 +4,11 @@ from .callbacks import TrainingMonitor, evaluate_policy_returns
 from .es_rl import ESResult, ESTrainer, ESTrainingOptions, train_es
 from .options import CRITERIA, Evaluator, TrainingOptions
 from .results import TrainingResult
-from .train import SHORT_MODE_STEPS, short_mode, train
+from .train import SHORT_MODE_STEPS, CheckpointError, short_mode, train
 
 __all__ = [
     "CRITERIA",
+    "CheckpointError",
     "ESResult",
     "ESTrainer",
     "ESTrainingOptions",

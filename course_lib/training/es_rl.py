@@ -65,7 +65,7 @@ from torch.nn.utils import parameters_to_vector, vector_to_parameters
 
 from .parallel import BACKENDS, make_env_fn, make_evaluator
 from .results import JsonRecord
-from .train import SHORT_MODE_STEPS, short_mode
+from .train import SHORT_MODE_STEPS, CheckpointError, short_mode
 
 __all__ = [
     "UPDATE_METHODS",
@@ -812,7 +812,14 @@ class ESTrainer:
         if d is None or not (d / ES_CHECKPOINT_FILES["state"]).is_file():
             raise FileNotFoundError(f"Nothing to resume: no evolution-strategy checkpoint in {d}.")
         agent = self.agent
-        loaded = type(agent).load(d / ES_CHECKPOINT_FILES["agent"], env=agent.get_env(), device=agent.device)
+        try:
+            loaded = type(agent).load(d / ES_CHECKPOINT_FILES["agent"], env=agent.get_env(), device=agent.device)
+        except Exception as exc:  # a truncated zip, a file of another agent: SB3 raises several kinds
+            raise CheckpointError(
+                f"The checkpoint in {d} cannot be read ({type(exc).__name__}: {exc}). It was probably cut short "
+                "when training was interrupted while writing it. Delete the folder to train afresh, or train "
+                "without --resume into another --run-dir."
+            ) from exc
         agent.__dict__.update(loaded.__dict__)
         configure_loaded(
             agent,

@@ -26,6 +26,10 @@ def short_mode() -> bool:
     return os.environ.get("COURSE_SHORT", "").strip().lower() in ("1", "true", "yes", "on")
 
 
+class CheckpointError(RuntimeError):
+    """A checkpoint to resume from is missing a piece or cannot be read."""
+
+
 def checkpoint_exists(checkpoint_dir) -> bool:
     return checkpoint_dir is not None and (pathlib.Path(checkpoint_dir) / CHECKPOINT_FILES["state"]).is_file()
 
@@ -52,8 +56,15 @@ def _load_checkpoint(agent, checkpoint_dir: pathlib.Path) -> TrainingResult:
     from ..agents.builders import configure_loaded
 
     files = {k: checkpoint_dir / v for k, v in CHECKPOINT_FILES.items()}
-    state = json.loads(files["state"].read_text())
-    loaded = type(agent).load(files["agent"], env=agent.get_env(), device=agent.device)
+    try:
+        state = json.loads(files["state"].read_text())
+        loaded = type(agent).load(files["agent"], env=agent.get_env(), device=agent.device)
+    except Exception as exc:  # a truncated zip, edited JSON, a file of another agent: SB3 raises several kinds
+        raise CheckpointError(
+            f"The checkpoint in {checkpoint_dir} cannot be read ({type(exc).__name__}: {exc}). It was probably "
+            "cut short when training was interrupted while writing it. Delete the folder to train afresh, "
+            "or train without --resume into another --run-dir."
+        ) from exc
     agent.__dict__.update(loaded.__dict__)
     configure_loaded(
         agent,

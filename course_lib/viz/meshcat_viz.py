@@ -168,10 +168,19 @@ class MeshcatScene:
         self._objects: dict[str, dict] = {}
         self._transforms: dict[str, dict] = {}
         self._animation: dict | None = None
+        self._properties: dict[tuple[str, str], dict] = {}
         self._vis = None
+        self._floors = [spec for spec in self.geoms if spec.kind == "plane" and spec.body_id == 0]
+        self._floor_colours = _checker_colours(model)
         for spec in self.geoms:
-            self._add_geom(spec)
+            if spec not in self._floors:
+                self._add_geom(spec)
+        for spec in self._floors:
+            self._add_floor(spec, -spec.size[0], spec.size[0], -spec.size[1], spec.size[1])
+        for helper in ("/Grid", "/Axes"):  # meshcat's own grid and axes: the model's floor replaces them
+            self._send(self._mc.commands.SetProperty("visible", False, self._path(helper)))
         self.set_state(model.qpos0)
+        self.frame_camera(model.qpos0)
 
     # -- scene-graph paths -------------------------------------------------------------------
 
@@ -220,7 +229,92 @@ class MeshcatScene:
         self._set_transform(path, _pose_matrix(spec.pos, spec.quat) @ intrinsic)
 
     def _path(self, relative: str):
+        if relative.startswith("/"):  # outside the model's folder (the camera lives at /Cameras)
+            return self._mc.path.Path(tuple(part for part in relative.split("/") if part))
         return self._mc.path.Path(("meshcat",)).append(relative)
+
+    def _add_floor(self, spec: GeomSpec, x0: float, x1: float, y0: float, y1: float) -> None:
+        """A world plane as the checker floor of MuJoCo's renders, covering ``[x0, x1] x [y0, y1]``
+        (m, world frame), in squares of ``FLOOR_TILE`` m of the model's two checker colours."""
+        tile = FLOOR_TILE if float(self.model.stat.extent) > 0.6 else FLOOR_TILE / 2.5  # small robots, small squares
+        xs = np.arange(np.floor(x0 / tile), np.ceil(x1 / tile)) * tile
+        ys = np.arange(np.floor(y0 / tile), np.ceil(y1 / tile)) * tile
+        for parity, colour in enumerate(self._floor_colours):
+            quads = [(x, y) for x in xs for y in ys if (round(x / tile) + round(y / tile)) % 2 == parity]
+            if not quads:
+                continue
+            corners = np.array([[[x, y], [x + tile, y], [x + tile, y + tile], [x, y + tile]] for x, y in quads]).reshape(-1, 2)
+            vertices = np.column_stack([corners, np.full(len(corners), float(spec.pos[2]))])
+            base = 4 * np.arange(len(quads))[:, None]
+            faces = np.concatenate([base + [0, 1, 2], base + [0, 2, 3]])
+            normals = np.tile([0.0, 0.0, 1.0], (len(vertices), 1))
+            material = self._mc.geometry.MeshLambertMaterial(color=_hex_colour(np.array([*colour, 1.0])))
+            path = f"{self.body_path(0)}/{spec.name}_{('light', 'dark')[parity]}"
+            self._send(
+                self._mc.commands.SetObject(
+                    _mesh_geometry(self._mc.geometry, vertices, faces, normals), material, self._path(path)
+                )
+            )
+            self._set_transform(path, np.eye(4))
+
+    def fit_floor(self, points, margin: float = 3.0) -> None:
+        """Make the floor cover every ``(x, y)`` of ``points`` (m, world frame) plus ``margin``."""
+        pts = np.asarray(points, dtype=float).reshape(-1, 3)
+        lo, hi = pts[:, :2].min(axis=0) - margin, pts[:, :2].max(axis=0) + margin
+        for spec in self._floors:
+            half = spec.size[:2]
+            self._add_floor(spec, min(lo[0], -half[0]), max(hi[0], half[0]), min(lo[1], -half[1]), max(hi[1], half[1]))
+
+    def frame_camera(
+        self,
+        qpos,
+        target=None,
+        distance: float | None = None,
+        direction=(0.55, -1.0, 0.6),
+        target_body: str | None = None,
+    ) -> tuple[np.ndarray, float]:
+        """Point the viewer's camera at the robot in the state ``qpos``.
+
+        By default the target is the centre of the box around every moving body's drawn geoms and
+        the distance 2.2 times that box's largest size (at least 0.5 m), seen from ``direction``
+        (world frame; default: ahead, to the robot's right and above). ``target_body`` (a body
+        name) puts the target at that body's origin instead. Returns ``(target,
+        distance)``. Meshcat's camera orbits the scene's origin, in a frame rotated from three.js's
+        y-up to MuJoCo's z-up; the model's folder is shifted so that the target is at that origin."""
+        positions, quats = body_poses(self.model, np.asarray(qpos, dtype=float)[None])
+        if target is None and target_body is not None:
+            body = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_BODY, target_body)
+            if body < 0:
+                raise ValueError(f"the model has no body {target_body!r} to point the camera at.")
+            target = positions[0, body]
+            rot = np.zeros(9)
+            mujoco.mju_quat2Mat(rot, quats[0, body])
+            centres = [positions[0, body] + rot.reshape(3, 3) @ g.pos for g in self.geoms if g.body_id == body]
+            if centres:  # the middle of what is drawn of the body, not its frame's origin
+                target = np.mean(centres, axis=0)
+        if target is None or distance is None:
+            points = []
+            for spec in self.geoms:
+                if spec.body_id == 0 or spec in self._floors:
+                    continue
+                rot = np.zeros(9)
+                mujoco.mju_quat2Mat(rot, quats[0, spec.body_id])
+                centre = positions[0, spec.body_id] + rot.reshape(3, 3) @ spec.pos
+                points.append(centre - float(np.max(spec.size)))
+                points.append(centre + float(np.max(spec.size)))
+            points = np.array(points) if points else np.zeros((1, 3))
+            lo, hi = points.min(axis=0), points.max(axis=0)
+            target = (lo + hi) / 2.0 if target is None else target
+            distance = max(2.2 * float(np.max(hi - lo)), 0.5) if distance is None else distance
+        target = np.asarray(target, dtype=float)
+        d = np.asarray(direction, dtype=float)
+        offset = float(distance) * d / np.linalg.norm(d)
+        # meshcat's orbit controls always look at the scene's origin: move the model so that the
+        # target sits there (the model's own frame, /meshcat/<prefix>, is shifted by -target)
+        self._set_transform(self.prefix, _pose_matrix(-target, np.array([1.0, 0.0, 0.0, 0.0])))
+        x, y, z = offset.tolist()
+        self._send(self._mc.commands.SetProperty("position", [x, z, -y], self._path("/Cameras/default/rotated/<object>")))
+        return target, float(distance)
 
     def _set_transform(self, relative: str, matrix: np.ndarray) -> None:
         self._send(self._mc.commands.SetTransform(np.asarray(matrix, dtype=float), self._path(relative)))
@@ -237,6 +331,8 @@ class MeshcatScene:
             self._transforms[path] = data
         elif kind == "set_animation":
             self._animation = data
+        elif kind == "set_property":
+            self._properties[(path, data["property"])] = data
         if self._vis is not None:
             self._forward(data)
 
@@ -273,7 +369,7 @@ class MeshcatScene:
             socket.setsockopt(option, int(self.timeout * 1000))
         socket.setsockopt(zmq.LINGER, 0)
         self._vis = vis
-        for data in [*self._objects.values(), *self._transforms.values(), *([self._animation] if self._animation else [])]:
+        for data in self._commands():
             self._forward(data)
         return vis
 
@@ -321,11 +417,21 @@ class MeshcatScene:
         for b in self._posed_bodies:
             self._set_transform(self.body_path(b), _pose_matrix(positions[0, b], quats[0, b]))
 
-    def replay(self, trajectory: Trajectory, fps: float | None = None, play: bool = True, repetitions: int = 1):
+    def replay(
+        self,
+        trajectory: Trajectory,
+        fps: float | None = None,
+        play: bool = False,
+        repetitions: int = 1,
+        camera: dict | None = None,
+    ):
         """Turn a trajectory into a meshcat animation (play/scrub it in the viewer's "Animations" menu).
 
         ``fps`` is the animation frame rate; by default the trajectory's own rate, so that every step
-        is a key frame.  A lower ``fps`` keeps one step per frame.  The scene is left at the last pose.
+        is a key frame.  A lower ``fps`` keeps one step per frame.  The scene waits at the first
+        frame (press play in the Animations menu; ``play=True`` starts at once), with the camera
+        framed on the robot (:meth:`frame_camera`, with the keyword arguments in ``camera``) and the
+        floor grown to cover the whole motion.
         Returns the ``meshcat.animation.Animation``.
         """
         if not len(trajectory):
@@ -342,10 +448,12 @@ class MeshcatScene:
                 node.set_property("position", "vector3", positions[step, b].tolist())
                 w, x, y, z = quats[step, b].tolist()
                 node.set_property("quaternion", "quaternion", [x, y, z, w])
+        moving = positions[:, self._posed_bodies].reshape(-1, 3) if self._posed_bodies else np.zeros((1, 3))
+        self.fit_floor(moving)
         self._send(self._mc.commands.SetAnimation(anim, play=play, repetitions=repetitions))
-        last = steps[-1][1]
-        for b in self._posed_bodies:
-            self._set_transform(self.body_path(b), _pose_matrix(positions[last, b], quats[last, b]))
+        for b in self._posed_bodies:  # the scene waits at the first frame, framed on the robot
+            self._set_transform(self.body_path(b), _pose_matrix(positions[0, b], quats[0, b]))
+        self.frame_camera(trajectory.qpos[0], **(camera or {}))
         return anim
 
     # -- output ------------------------------------------------------------------------------
@@ -391,11 +499,36 @@ class MeshcatScene:
         )
 
     def _commands(self) -> list[dict]:
-        return [*self._objects.values(), *self._transforms.values(), *([self._animation] if self._animation else [])]
+        return [
+            *self._objects.values(),
+            *self._transforms.values(),
+            *self._properties.values(),
+            *([self._animation] if self._animation else []),
+        ]
 
     def __repr__(self) -> str:
         state = f"live at {self._vis.url()}" if self._vis is not None else "no server"
         return f"<MeshcatScene {len(self._objects)} geoms on {len(self._posed_bodies)} moving bodies, {state}>"
+
+
+#: Side of a floor square in the 3-D view, m (0.2 m for a robot smaller than half a metre).
+FLOOR_TILE = 0.5
+
+
+def _checker_colours(model: mujoco.MjModel) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
+    """The two colours of the model's first 2-D (checker) texture, as MuJoCo's renders show the
+    floor; a neutral pair when the model has none."""
+    for t in range(model.ntex):
+        if int(model.tex_type[t]) != int(mujoco.mjtTexture.mjTEXTURE_2D) or model.tex_nchannel[t] < 3:
+            continue
+        n, w, h = int(model.tex_nchannel[t]), int(model.tex_width[t]), int(model.tex_height[t])
+        adr = int(model.tex_adr[t])
+        pixels = model.tex_data[adr : adr + w * h * n].reshape(h * w, n)[:, :3]
+        colours, counts = np.unique(pixels, axis=0, return_counts=True)
+        if len(colours) >= 2:
+            first, second = colours[np.argsort(counts)[::-1][:2]] / 255.0
+            return tuple(first.tolist()), tuple(second.tolist())
+    return (0.55, 0.6, 0.65), (0.4, 0.45, 0.5)
 
 
 def _mesh_geometry(g, vertices: np.ndarray, faces: np.ndarray, normals: np.ndarray):

@@ -18,6 +18,7 @@ __all__ = [
     "plot_es_progress",
     "plot_cumulative_reward",
     "plot_learning_curves",
+    "plot_push_test",
 ]
 
 
@@ -486,4 +487,18 @@ def plot_learning_curves(results, ax=None, title: str | None = None):
     ax.set_title(title or "Learning curves against environment steps", fontsize=10)
     if own:
         fig.set_layout_engine("constrained")  # room for the legend outside the axes
+    return fig
+
+
+def plot_push_test(result: dict, ax=None, title: str | None = None):
+    """The share of episodes that kept walking after a sideways push, against the push's force
+    (a :func:`~course_lib.lessons.common.push_test` result)."""
+    fig, ax = _axes(ax)
+    forces = np.asarray(result["force_N"], dtype=float)
+    rate = 100.0 * np.asarray(result["recovery_rate"], dtype=float)
+    width = 0.8 * (np.min(np.diff(np.sort(forces))) if len(forces) > 1 else 1.0)
+    ax.bar(forces, rate, width=width, color="tab:green", alpha=0.8)
+    ax.set(xlabel="sideways push (N, for the push's duration)", ylabel="episodes that kept walking (%)", ylim=(0, 105))
+    ax.set_title(title or "Pushed sideways: how often the robot recovers")
+    ax.grid(True, axis="y", alpha=0.3)
     return fig

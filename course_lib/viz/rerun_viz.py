@@ -42,7 +42,7 @@ from .recording import GeomSpec, Trajectory, body_names, triangle_mesh, visual_g
 
 os.environ.setdefault("RERUN_NOTEBOOK_ASSET", "serve-local")  # must precede the first `import rerun`
 
-__all__ = ["log_episode", "log_trajectory", "read_rrd", "show_inline", "entity_name"]
+__all__ = ["episode_blueprint", "log_episode", "log_trajectory", "read_rrd", "show_inline", "entity_name"]
 
 TIMELINE = "time"
 
@@ -157,6 +157,30 @@ def log_trajectory(
         _log_series(rr, recording, trajectory)
 
 
+def episode_blueprint(plots: dict[str, list[str]] | None = None, track: str | None = None, eye: dict | None = None):
+    """A rerun layout for one episode: a large 3-D view of the robot and a column of plots.
+
+    ``plots``: ``{title: [series name, ...]}``, one time-series view each (the names as in the
+    trajectory, e.g. ``"torso/pitch"``); every other series stays reachable in the blueprint
+    panel's tree. ``track``: a body whose frame the 3-D camera follows (a walking robot's
+    torso); ``eye``: ``{"position": (x, y, z), "look_target": (x, y, z)}`` for a fixed camera.
+    """
+    rr = _rerun()
+    rrb = rr.blueprint
+    controls = None
+    if track is not None:
+        controls = rrb.EyeControls3D(tracking_entity=f"world/bodies/{entity_name(track)}")
+    elif eye is not None:
+        controls = rrb.EyeControls3D(position=eye["position"], look_target=eye["look_target"])
+    robot = rrb.Spatial3DView(origin="world", name="robot", eye_controls=controls)
+    views = [
+        rrb.TimeSeriesView(origin="/", contents=[entity_name(n) for n in names], name=title)
+        for title, names in (plots or {}).items()
+    ]
+    layout = rrb.Horizontal(robot, rrb.Vertical(*views), column_shares=[3, 2]) if views else robot
+    return rrb.Blueprint(layout, collapse_panels=True)
+
+
 def log_episode(
     model: mujoco.MjModel,
     trajectory: Trajectory,
@@ -165,18 +189,20 @@ def log_episode(
     recording_id: str | None = None,
     max_group: int = 2,
     skip_transparent: bool = True,
+    blueprint=None,
 ) -> Path:
     """Write the model's geometry and one trajectory to an ``.rrd`` file and return its path.
 
     Open it with ``rerun <path>`` (desktop), drag it into https://rerun.io/viewer, or call
     :func:`show_inline` in a notebook.  Geoms are chosen as in
-    :func:`~course_lib.viz.recording.visual_geoms`.
+    :func:`~course_lib.viz.recording.visual_geoms`. ``blueprint`` (see :func:`episode_blueprint`)
+    is stored in the file as its default layout.
     """
     rr = _rerun()
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     rec = rr.RecordingStream(app_id, recording_id=recording_id or str(uuid.uuid4()))
-    rec.save(path)  # a file sink only: no viewer is spawned or contacted
+    rec.save(path, default_blueprint=blueprint)  # a file sink only: no viewer is spawned or contacted
     try:
         log_trajectory(rec, model, trajectory, max_group=max_group, skip_transparent=skip_transparent)
         rec.flush()
@@ -226,25 +252,30 @@ def _notebook_viewer_class(rrd_hint: str = "episode.rrd"):
     return rn.Viewer
 
 
-def show_inline(source, width: int | None = None, height: int | None = None):
+def show_inline(source, width: int | None = None, height: int | None = None, blueprint=None):
     """Show a recording in the notebook's embedded rerun viewer; prints why instead if it cannot.
 
     ``source`` is an ``.rrd`` path (as returned by :func:`log_episode`) or a ``rerun.RecordingStream``
     (the viewer then receives whatever is logged to it *from now on*, e.g. with :func:`log_trajectory`).
     The widget's code is served locally (``RERUN_NOTEBOOK_ASSET=serve-local``), so no internet is
-    needed.  Returns the ``rerun.notebook.Viewer``, or ``None`` after printing the reason.
+    needed. ``blueprint`` (see :func:`episode_blueprint`) lays the viewer out. Returns the
+    ``rerun.notebook.Viewer``, or ``None`` after printing the reason.
+
+    The widget keeps no copy of the data in the notebook: after a page reload it shows rerun's
+    welcome screen until the cell runs again (the ``.rrd`` file keeps the episode). While it has
+    the keyboard focus, Ctrl+S is rerun's "save recording"; click outside it to save the notebook.
     """
     try:
         rr = _rerun()
         viewer_cls = _notebook_viewer_class("<file>.rrd" if isinstance(source, rr.RecordingStream) else str(source))
         if isinstance(source, rr.RecordingStream):
-            viewer = viewer_cls(width=width, height=height, recording=source)
+            viewer = viewer_cls(width=width, height=height, recording=source, blueprint=blueprint)
         else:
             path = Path(source)
             if not path.is_file():
                 raise ViewerUnavailable(f"no recording at {path}")
             feed = rr.RecordingStream("course_lib_viewer", recording_id=str(uuid.uuid4()))
-            viewer = viewer_cls(width=width, height=height, recording=feed)
+            viewer = viewer_cls(width=width, height=height, recording=feed, blueprint=blueprint)
             feed.log_file_from_path(path)  # the file's own recording is forwarded as is
         viewer.display()
         return viewer
