@@ -60,7 +60,7 @@ def _load_agent(lesson, agent_arg: str):
 
     if agent_arg == "untrained":
         config = load_config(lesson.algorithm, lesson.env_id)
-        return build_agent(agent_algorithm(lesson.algorithm), lesson.helpers.make_env(), config=config, seed=0)
+        return build_agent(agent_algorithm(lesson.algorithm), lesson.make_env(), config=config, seed=0)
 
     path = pathlib.Path(agent_arg)
     if not path.is_file():
@@ -73,7 +73,7 @@ def cmd_list(args) -> int:
     from .lessons import LESSONS
 
     for lesson in LESSONS.values():
-        print(f"{lesson.name:<14} {lesson.algorithm.upper():<7} {lesson.env_id:<34} pretrained: {lesson.pretrained}")
+        print(f"{lesson.name:<20} {lesson.algorithm.upper():<7} {lesson.env_id:<34} pretrained: {lesson.pretrained}")
     return 0
 
 
@@ -95,7 +95,7 @@ def cmd_simulate(args) -> int:
 def cmd_evaluate(args) -> int:
     lesson = _lesson(args.lesson)
     agent = _load_agent(lesson, args.agent)
-    report = lesson.helpers.evaluate(agent, episodes=args.episodes or lesson.bar.episodes, seed=args.seed)
+    report = lesson.evaluate(agent, episodes=args.episodes or lesson.bar.episodes, seed=args.seed)
     print(json.dumps(report, indent=2, default=float))
     print(f"bar: {lesson.bar.description}\n{'PASSED' if report['passed'] else 'FAILED'}")
     return 0 if report["passed"] else 1
@@ -113,7 +113,7 @@ def cmd_train(args) -> int:
         if lesson.name not in ("quadruped", "biped"):
             raise SystemExit(f"error: --original-reward is for the legged lessons; {lesson.name!r} has the original's reward.")
         env_kwargs = {"fall_penalty": 0.0, "roll_weight": 0.0, "extra_alive_bonus": 0.0}
-    env = lesson.helpers.make_env(**env_kwargs)
+    env = lesson.make_env(**env_kwargs)
     agent = build_agent(agent_algorithm(lesson.algorithm), env, config=config, seed=args.seed)
     if args.init_from:  # a warm start: every network from a saved agent, the rest as configured
         init = pathlib.Path(args.init_from)
@@ -135,9 +135,9 @@ def cmd_train(args) -> int:
 
     def bar_report(model, early: bool = False) -> dict:  # the bar on the CLI's own resets (seed 0); the tests draw others
         kwargs = {"stop_early": True} if early and lesson.name in ("quadruped", "biped") else {}
-        report = lesson.helpers.evaluate(model, episodes=lesson.bar.episodes, seed=0, **kwargs)
+        report = lesson.evaluate(model, seed=0, **kwargs)
         if report["passed"] and args.confirm:  # and again on fresh resets, against a lucky ten
-            confirm = lesson.helpers.evaluate(model, episodes=args.confirm, seed=CONFIRM_SEED, **kwargs)
+            confirm = lesson.evaluate(model, episodes=args.confirm, seed=CONFIRM_SEED, **kwargs)
             report = {**report, "passed": confirm["passed"], "confirmation": confirm}
         return report
 
@@ -200,7 +200,8 @@ def cmd_train(args) -> int:
     if not report["passed"]:
         print(f"error: not publishing {lesson.pretrained}: it does not pass the bar ({lesson.bar.description}).", file=sys.stderr)
         return 1
-    command = "python -m course_lib " + " ".join(shlex.quote(a) for a in args.argv)
+    # a resumed run continues exactly: the command that reproduces it is the one without --resume
+    command = "python -m course_lib " + " ".join(shlex.quote(a) for a in args.argv if a != "--resume")
     entry = publish(
         lesson.pretrained,
         run_dir / "final.zip",
@@ -221,6 +222,7 @@ def cmd_train(args) -> int:
             "evaluation": report,
             "bar": lesson.bar.description,
             "trained_on": time.strftime("%Y-%m-%d"),
+            **({"warm_start": _warm_start_record(pathlib.Path(args.init_from))} if args.init_from else {}),
         },
     )
     from .pretrained import pretrained_dir
@@ -228,6 +230,18 @@ def cmd_train(args) -> int:
     result.save(pretrained_dir() / f"{lesson.pretrained}.result.json")
     print(f"published {entry['file']} (sha256 {entry['sha256'][:12]}...)")
     return 0
+
+
+def _warm_start_record(path: pathlib.Path) -> dict:
+    """What a warm-started agent started from: the file, its sha256 and, from the JSON file beside
+    it (``<name>.json``), how that file was made."""
+    from .pretrained import sha256_of
+
+    record = {"file": path.as_posix(), "sha256": sha256_of(path)}
+    sidecar = path.with_suffix(".json")
+    if sidecar.is_file():
+        record = {**json.loads(sidecar.read_text()), **record}
+    return record
 
 
 def cmd_baseline(args) -> int:

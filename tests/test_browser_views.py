@@ -19,7 +19,8 @@ from course_lib.lessons import LESSONS
 CHROMIUM = os.environ.get("COURSE_CHROMIUM") or shutil.which("chromium") or shutil.which("chromium-browser")
 playwright = pytest.importorskip("playwright.sync_api", reason="Playwright (pip install playwright) drives the browser")
 pytestmark = pytest.mark.skipif(
-    CHROMIUM is None, reason="no Chromium on this machine: install Debian's `chromium` (as .ci/run does) to run the browser checks"
+    CHROMIUM is None,
+    reason="no Chromium on this machine: install Debian's `chromium` (as .ci/run does) to run the browser checks",
 )
 
 # as a root process on a machine with no network and no GPU
@@ -83,10 +84,9 @@ def test_meshcat_html_opens_framed_on_the_robot_at_its_first_frame(browser, tmp_
     page.wait_for_timeout(1500)  # the commands are decoded asynchronously
     with_robot = _screenshot(page)
     bodies = [scene.bodies[b] for b in scene._posed_bodies]
-    page.evaluate(
-        "(bodies) => { for (const b of bodies) viewer.set_property(['meshcat', 'mujoco', b], 'visible', false); viewer.set_dirty(); }",
-        bodies,
-    )
+    hide = "(bodies) => { for (const b of bodies) viewer.set_property(['meshcat', 'mujoco', b], 'visible', false); }"
+    page.evaluate(hide, bodies)
+    page.evaluate("() => viewer.set_dirty()")
     page.wait_for_timeout(500)
     without_robot = _screenshot(page)
     page.close()

@@ -444,3 +444,42 @@ def test_learns_pendulum():
     trainer.load_actor_vector(trainer.policy_parameters("RLActor"))
     fresh = np.mean(evaluate_policy_returns(agent, gym.make(ENV_ID), 5, 200, seeds=range(100, 105)))
     assert fresh > first["mean_fitness"] + 500, (fresh, first["mean_fitness"])
+
+
+# ----------------------------------------------------------------------------- CEM-RL's variant
+def test_cem_rl_variant_trains_half_the_population_before_it_is_evaluated():
+    from course_lib.training import ESTrainer
+
+    agent = tiny_agent(seed=1)
+    trainer = ESTrainer(agent, ENV_ID, tiny_options(seed=1, population_actor_steps=3))
+    trainer.train()  # two generations: the buffer now holds enough to learn from
+    own = trainer.actor_vector()
+    population = trainer.sample_population(4)
+    improved = trainer.improve_half(population, steps=3)
+    assert improved.shape == population.shape
+    assert not np.array_equal(improved[:2], population[:2]), "the first half takes gradient steps"
+    np.testing.assert_array_equal(improved[2:], population[2:])  # the second half is left as sampled
+    np.testing.assert_array_equal(trainer.actor_vector(), own)  # the TD3 actor is put back
+    # a critic-guided step lowers the actor loss on the buffer, on average over the improved half
+    batch = agent.replay_buffer.sample(256)
+
+    def actor_loss(vector):
+        trainer.load_actor_vector(vector)
+        with th.no_grad():
+            return float(-agent.critic.q1_forward(batch.observations, agent.actor(batch.observations)).mean())
+
+    before = np.mean([actor_loss(v) for v in population[:2]])
+    after = np.mean([actor_loss(v) for v in improved[:2]])
+    trainer.load_actor_vector(own)
+    assert after < before
+
+
+def test_cem_rl_variant_is_reproducible_and_differs_from_the_original_loop():
+    def run(**kw):
+        agent = tiny_agent(seed=2)
+        return train_es(agent, ENV_ID, tiny_options(seed=2, max_generations=3, **kw)).column("fitness")
+
+    assert run(population_actor_steps=4) == run(population_actor_steps=4)
+    assert run(population_actor_steps=4) != run()
+    with pytest.raises(ValueError, match="population_actor_steps"):
+        ESTrainingOptions(population_actor_steps=-1)

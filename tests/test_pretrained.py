@@ -10,6 +10,9 @@ from course_lib.lessons import LESSONS, published_lessons
 from course_lib.pretrained import PretrainedError, load_manifest, load_pretrained, pretrained_dir, sha256_of
 
 MANIFEST = load_manifest()
+#: First reset seed of the bar checks here: clear of the seeds the agents were selected on (the
+#: CLI's 0, ..., its confirmation's 500000, ... and the training evaluator's 10000, ...).
+TEST_SEED = 900_000
 
 
 def test_published_lessons_match_the_manifest():
@@ -29,7 +32,7 @@ def test_published_lessons_match_the_manifest():
 def test_pretrained_agent_meets_its_bar(name):
     lesson = LESSONS[name]
     agent = course_lib.load_pretrained(lesson.pretrained)
-    report = lesson.helpers.evaluate(agent, episodes=lesson.bar.episodes, seed=123)
+    report = lesson.evaluate(agent, seed=TEST_SEED)
     assert report["passed"], f"{lesson.pretrained} misses its bar ({lesson.bar.description}): {report}"
 
 

@@ -83,10 +83,12 @@ class KinovaBallBalanceEnv(MujocoLessonEnv):
     **Reset**: joints 6 and 7 at -65 deg and -90 deg, each plus a uniform +/- 5 deg; the ball
     at rest on the plate at ``(x0, y0)`` uniform in ``[-0.1, 0.1]`` m from the centre, or at
     ``options["ball_position"]``. With ``randomize_ball=True`` the radius and mass are drawn
-    at each reset within ``+/- ball_randomization`` (relative) of their nominal values.
+    at each reset within ``+/- ball_randomization`` (relative) of their nominal values, or, when
+    given, uniformly between ``ball_radius_range`` / ``ball_mass_range`` times them (factors,
+    e.g. ``(0.5, 2.0)`` for half to twice the mass).
 
     **Arguments**: ``ball_radius`` (m), ``ball_mass`` (kg), ``randomize_ball``,
-    ``ball_randomization``, ``render_mode="rgb_array"`` (headless rendering needs
+    ``ball_randomization``, ``ball_mass_range``, ``ball_radius_range``, ``render_mode="rgb_array"`` (headless rendering needs
     ``MUJOCO_GL=egl`` on machines without a display).
     """
 
@@ -108,6 +110,8 @@ class KinovaBallBalanceEnv(MujocoLessonEnv):
         ball_mass: float = BallParameters.mass,
         randomize_ball: bool = False,
         ball_randomization: float = 0.2,
+        ball_mass_range: tuple[float, float] | None = None,
+        ball_radius_range: tuple[float, float] | None = None,
         render_mode: str | None = None,
         width: int = 640,
         height: int = 480,
@@ -120,6 +124,13 @@ class KinovaBallBalanceEnv(MujocoLessonEnv):
             raise ValueError(f"ball_mass must be in [0.0005, 0.5] kg, got {ball_mass}.")
         if not (0 <= ball_randomization < 1):
             raise ValueError("ball_randomization is a relative range in [0, 1).")
+        s = float(ball_randomization)
+        ranges = {}
+        for label, given in (("ball_mass_range", ball_mass_range), ("ball_radius_range", ball_radius_range)):
+            low, high = (1.0 - s, 1.0 + s) if given is None else (float(given[0]), float(given[1]))
+            if not (0.0 < low <= high and np.isfinite(high)):
+                raise ValueError(f"{label} must be (low, high) factors of the nominal value with 0 < low <= high; got {given!r}.")
+            ranges[label] = (low, high)
         m = self.model
         name = lambda kind, n: mujoco.mj_name2id(m, kind, n)  # noqa: E731
         self._plate = name(mujoco.mjtObj.mjOBJ_BODY, PLATE_BODY)
@@ -140,6 +151,7 @@ class KinovaBallBalanceEnv(MujocoLessonEnv):
         self.plate_half_size = float(m.geom_size[np.nonzero(m.geom_bodyid == self._plate)[0][0]][0])
         self.nominal_radius, self.nominal_mass = float(ball_radius), float(ball_mass)
         self.randomize_ball, self.ball_randomization = bool(randomize_ball), float(ball_randomization)
+        self.ball_mass_range, self.ball_radius_range = ranges["ball_mass_range"], ranges["ball_radius_range"]
         self._set_ball(self.nominal_radius, self.nominal_mass)
         self._key = name(mujoco.mjtObj.mjOBJ_KEY, NOMINAL_KEY)
         self._nominal_plate_rot = self._plate_rotation_at(self.Q6_NOMINAL, self.Q7_NOMINAL)
@@ -159,9 +171,10 @@ class KinovaBallBalanceEnv(MujocoLessonEnv):
         """Bounds that hold by construction; rates and ball offsets are unbounded."""
         inf = np.inf
         tau = self.TORQUE_LIMIT
-        s = 1 + self.ball_randomization if self.randomize_ball else 1.0
+        radius = self.ball_radius_range[1] if self.randomize_ball else 1.0
+        mass = self.ball_mass_range[1] if self.randomize_ball else 1.0
         low = [-1] * 4 + [-inf] * 2 + [-inf] * 4 + [-1] * 4 + [-inf] * 4 + [-tau] * 2 + [0, 0]
-        ball = [self.nominal_radius * s, self.nominal_mass * s]
+        ball = [self.nominal_radius * radius, self.nominal_mass * mass]
         high = [1] * 4 + [inf] * 2 + [inf] * 4 + [1] * 4 + [inf] * 4 + [tau] * 2 + ball
         return np.array(low, dtype=np.float32), np.array(high, dtype=np.float32)
 
@@ -270,8 +283,9 @@ class KinovaBallBalanceEnv(MujocoLessonEnv):
         rng = self.np_random
         options = options or {}
         if self.randomize_ball:
-            s = self.ball_randomization
-            self._set_ball(self.nominal_radius * rng.uniform(1 - s, 1 + s), self.nominal_mass * rng.uniform(1 - s, 1 + s))
+            self._set_ball(
+                self.nominal_radius * rng.uniform(*self.ball_radius_range), self.nominal_mass * rng.uniform(*self.ball_mass_range)
+            )
         self._reset_to_key()
         q = np.array([self.Q6_NOMINAL, self.Q7_NOMINAL]) + rng.uniform(-self.JOINT_RESET_RANGE, self.JOINT_RESET_RANGE, 2)
         if "joint_angles" in options:

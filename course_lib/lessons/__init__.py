@@ -38,6 +38,8 @@ class Lesson:
     view: dict | None = None  # how the 3-D view frames the robot (MeshcatScene.frame_camera's keywords); None: the whole robot
     plots: dict | None = None  # the recording's key plots, {title: [series, ...]} (rerun's layout)
     track: str | None = None  # the body the recording's 3-D camera follows (walking robots)
+    env_kwargs: dict | None = None  # what the agent trains on, beside the registered defaults
+    evaluator: str = "evaluate"  # the helper module's function that checks the bar
     published: bool = True  # a pretrained agent that passes the bar ships in pretrained/
 
     def result_type(self):
@@ -45,6 +47,15 @@ class Lesson:
         from ..training import ESResult, TrainingResult
 
         return ESResult if self.training_kind == "es" else TrainingResult
+
+    def make_env(self, **kwargs):
+        """The env this lesson's agent trains on (the record's ``env_kwargs``, then ``kwargs``)."""
+        return self.helpers.make_env(**{**(self.env_kwargs or {}), **kwargs})
+
+    def evaluate(self, agent, episodes: int | None = None, seed: int = 0, **kwargs) -> dict:
+        """The lesson's bar for ``agent`` (a dict with a boolean ``passed``)."""
+        check = getattr(self.helpers, self.evaluator)
+        return check(agent, episodes=self.bar.episodes if episodes is None else episodes, seed=seed, **kwargs)
 
     @property
     def helpers(self):
@@ -68,6 +79,26 @@ LESSONS: dict[str, Lesson] = {
         training_minutes=(2.5, 5),
         view={"target_body": "plate", "distance": 1.1, "direction": (0.6, -1.0, 0.8)},  # the plate and the arm, from above
         plots={"ball on the plate (m)": ["obs/ball_x", "obs/ball_y"], "torques (normalised)": ["action/tau6", "action/tau7"]},
+    ),
+    "ball_balance_robust": Lesson(
+        name="ball_balance_robust",
+        title="Kinova Gen3 ball balance, any ball",
+        env_id="course_lib/KinovaBallBalance-v0",
+        algorithm="sac",
+        pretrained="ball_balance_sac_robust",
+        notebook="01_ball_balance_sac.ipynb",
+        bar=Bar(
+            "mean greedy return >= 700 and the ball on the plate in every one of 10 random resets, for each "
+            "of five balls: the nominal one, half and twice its mass, and radii of 15 and 25 mm",
+            episodes=10,
+        ),
+        module="ball_balance",
+        training_minutes=(6, 12),
+        env_kwargs={"randomize_ball": True, "ball_mass_range": (0.5, 2.0), "ball_radius_range": (0.75, 1.25)},
+        evaluator="evaluate_robust",
+        view={"target_body": "plate", "distance": 1.1, "direction": (0.6, -1.0, 0.8)},
+        plots={"ball on the plate (m)": ["obs/ball_x", "obs/ball_y"], "torques (normalised)": ["action/tau6", "action/tau7"]},
+        published=False,
     ),
     "quadruped": Lesson(
         name="quadruped",

@@ -5,6 +5,7 @@ from __future__ import annotations
 import gymnasium as gym
 import numpy as np
 
+from ..envs.kinova_ball_balance import BallParameters
 from .common import episode_series, fix_random_streams, restore_random_streams
 from .common import show_3d as _show_3d
 
@@ -22,6 +23,8 @@ __all__ = [
     "trajectory_of",
     "record_episode",
     "show_3d",
+    "evaluate_robust",
+    "ROBUST_BALLS",
     "plate_closeup",
     "fix_random_streams",
     "restore_random_streams",
@@ -106,6 +109,46 @@ def evaluate(agent, episodes: int = 20, seed: int = 0) -> dict:
         "falls": int(sum(r["fell"] for r in runs)),
         "returns": returns,
         "final_distance_from_0.1_-0.1": final_distance,
+    }
+
+
+#: The balls the robust agent must hold (the bar of ``ball_balance_sac_robust``): the nominal one,
+#: half and twice its mass, and radii of 15 and 25 mm.
+ROBUST_BALLS = {
+    "nominal": {},
+    "half the mass": {"ball_mass": 0.5 * BallParameters.mass},
+    "twice the mass": {"ball_mass": 2.0 * BallParameters.mass},
+    "radius 15 mm": {"ball_radius": 0.015},
+    "radius 25 mm": {"ball_radius": 0.025},
+}
+
+
+def evaluate_robust(agent, episodes: int = 10, seed: int = 0) -> dict:
+    """The robust agent's bar: for each ball of :data:`ROBUST_BALLS`, a mean greedy return >= 700
+    over ``episodes`` random resets and the ball on the plate in every one."""
+    per_ball, passed = {}, True
+    for label, kwargs in ROBUST_BALLS.items():
+        env = make_env(**kwargs)
+        try:
+            runs = [simulate(agent, env=env, seed=seed + i) for i in range(episodes)]
+        finally:
+            env.close()
+        returns = [r["return"] for r in runs]
+        falls = int(sum(r["fell"] for r in runs))
+        ok = float(np.mean(returns)) >= BAR_RETURN and falls == 0
+        passed = passed and ok
+        per_ball[label] = {
+            "passed": ok,
+            "mean_return": float(np.mean(returns)),
+            "min_return": float(np.min(returns)),
+            "falls": falls,
+        }
+    return {
+        "passed": bool(passed),
+        "episodes": episodes * len(ROBUST_BALLS),
+        "balls": per_ball,
+        "mean_return": float(np.mean([b["mean_return"] for b in per_ball.values()])),
+        "falls": int(sum(b["falls"] for b in per_ball.values())),
     }
 
 

@@ -12,7 +12,9 @@ __all__ = [
     "walking_report",
     "fix_random_streams",
     "legged_trajectory",
+    "comparison_table",
     "push_test",
+    "reward_comparison",
     "restore_random_streams",
     "show_3d",
     "simulate_legged",
@@ -75,10 +77,11 @@ def simulate_legged(
     out = {k: np.asarray(v, dtype=float) for k, v in rec.items() if k != "qpos" or record_qpos}
     out["action"] = out["action"].reshape(-1, action_dim)
     original = [t for t in (original_terms or reward_terms)]
+    out["original_rewards"] = np.sum([out[t] for t in original], axis=0) if rec["reward"] else np.zeros(0)
     out.update(
         {
             "return": float(np.sum(rec["reward"])),
-            "original_return": float(sum(np.sum(out[t]) for t in original)) if rec["reward"] else 0.0,
+            "original_return": float(np.sum(out["original_rewards"])),
             "steps": len(rec["reward"]),
             "fell": bool(terminated),
             "termination_reason": info.get("termination_reason"),
@@ -295,3 +298,46 @@ def push_test(
         "recovery_rate": [float(np.mean(r)) for r in kept],
         "termination_reasons": reasons,
     }
+
+
+def reward_comparison(agents: dict, simulate, make_env, episodes: int = 10, seed: int = 0, gamma: float = 0.99) -> dict:
+    """Score each agent of ``{label: agent}`` under the original's reward and the course's.
+
+    The same ``episodes`` greedy episodes each (reset seeds ``seed, seed + 1, ...``); for each
+    agent: ``falls``, ``speed_m_s`` (mean over the episodes that run their full time),
+    ``original_return`` and ``course_return`` (means of the two returns), and
+    ``original_discounted`` and ``course_discounted``: the rewards summed with the discount
+    ``gamma`` from the reset, which is what an agent trained with that discount maximises. A fall
+    late in an episode costs the original's discounted return almost nothing (0.99**350 = 0.03).
+    """
+    env = make_env()
+    out = {}
+    try:
+        for label, agent in agents.items():
+            runs = [simulate(agent, env=env, seed=seed + i) for i in range(episodes)]
+            full = [r for r in runs if not r["fell"]]
+            disc = lambda rewards: float(np.polyval(np.asarray(rewards, dtype=float)[::-1], gamma)) if len(rewards) else 0.0  # noqa: E731
+            out[label] = {
+                "falls": sum(r["fell"] for r in runs),
+                "episodes": episodes,
+                "speed_m_s": float(np.mean([r["travel"] / (r["t"][-1] - r["t"][0]) for r in full])) if full else float("nan"),
+                "original_return": float(np.mean([r["original_return"] for r in runs])),
+                "course_return": float(np.mean([r["return"] for r in runs])),
+                "original_discounted": float(np.mean([disc(r["original_rewards"]) for r in runs])),
+                "course_discounted": float(np.mean([disc(r["reward"]) for r in runs])),
+            }
+    finally:
+        env.close()
+    return out
+
+
+def comparison_table(scores: dict) -> str:
+    """A text table of :func:`reward_comparison`, one row per agent."""
+    head = f"{'agent':<28}{'falls':>8}{'speed m/s':>11}{'original':>10}{'course':>9}{'orig. disc.':>13}{'course disc.':>14}"
+    rows = [head]
+    for label, s in scores.items():
+        rows.append(
+            f"{label:<28}{s['falls']:>4}/{s['episodes']:<3}{s['speed_m_s']:>11.2f}{s['original_return']:>10.1f}"
+            f"{s['course_return']:>9.1f}{s['original_discounted']:>13.1f}{s['course_discounted']:>14.1f}"
+        )
+    return "\n".join(rows)

@@ -12,6 +12,7 @@ from ..envs.legged import ADDED_REWARD_TERMS
 from ..envs.quadruped import JOINTS, LEGS, QuadrupedWalkEnv, stand_pd_action
 from .common import (
     BAR_ACTION_NOISE,
+    comparison_table,
     evaluate_walking,
     fix_random_streams,
     legged_trajectory,
@@ -19,9 +20,12 @@ from .common import (
     simulate_legged,
 )
 from .common import push_test as _push_test
+from .common import reward_comparison as _reward_comparison
 from .common import show_3d as _show_3d
 
 __all__ = [
+    "comparison_table",
+    "reward_comparison",
     "push_test",
     "ENV_ID",
     "OBSERVATION_NAMES",
@@ -255,3 +259,9 @@ def show_3d(model, trajectory, html_path=None, live: bool = False, height: int =
     from . import get_lesson
 
     return _show_3d(model, trajectory, html_path=html_path, live=live, height=height, camera=get_lesson("quadruped").view)
+
+
+def reward_comparison(agents: dict, episodes: int = 10, seed: int = 0, gamma: float = 0.99) -> dict:
+    """Each agent of ``{label: agent}`` scored under the original's reward and the course's, on
+    the same resets (see :func:`~course_lib.lessons.common.reward_comparison`)."""
+    return _reward_comparison(agents, simulate, make_env, episodes=episodes, seed=seed, gamma=gamma)

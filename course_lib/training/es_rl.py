@@ -6,6 +6,9 @@ The algorithm (one *generation*), as the lesson's example runs it on top of SB3'
    parameters (``parameters_to_vector(agent.actor.parameters())``). It starts at the TD3 actor's
    own parameters with standard deviation ``initial_standard_deviation`` for weights and
    ``initial_standard_deviation_bias`` for biases.
+   With ``population_actor_steps > 0`` (the CEM-RL paper's variant) the first half of them
+   then take that many actor gradient steps on the shared critic before they are evaluated;
+   by default (the original's loop) only the one TD3 actor learns by gradient.
 2. **Evaluate** each actor, and the gradient-trained TD3 actor beside them, for
    ``evaluations_per_individual`` greedy episodes (fitness: mean return). Every transition of
    these episodes goes into the agent's one shared replay buffer.
@@ -142,6 +145,12 @@ class ESTrainingOptions:
         evaluates and fills the buffer, but the distribution only learns from its own samples.
     gradient_steps_per_epoch : int, optional
         Mini-batches per epoch; by default ``ceil(new transitions / batch size)``.
+    population_actor_steps : int
+        The CEM-RL paper's variant: before a generation is evaluated, the first half of the
+        sampled actors each take this many gradient steps on the shared critic (TD3's actor loss,
+        a fresh Adam optimiser at the agent's actor learning rate), and enter the evaluation and
+        the distribution update as improved. 0 (the default): the original's loop, in which only
+        the one TD3 actor beside the population learns by gradient.
     damping, damping_limit, damping_decay : float
         The variance floor: ``damping`` at first, decaying towards ``damping_limit`` by
         ``damping = decay * damping + (1 - decay) * limit`` after each update.
@@ -176,6 +185,7 @@ class ESTrainingOptions:
     returned_policy: str = "BestPolicy"
     inject_rl_actor: bool = True
     gradient_steps_per_epoch: int | None = None
+    population_actor_steps: int = 0
     damping: float = 1e-3
     damping_limit: float = 1e-5
     damping_decay: float = 0.95
@@ -190,7 +200,7 @@ class ESTrainingOptions:
     def __post_init__(self):
         positive = ("population_size", "max_generations", "max_steps_per_episode", "evaluations_per_individual")
         positive += ("score_averaging_window_length", "checkpoint_frequency")
-        for name in (*positive, "train_epochs", "percentage_elite_size", "verbose"):
+        for name in (*positive, "train_epochs", "percentage_elite_size", "verbose", "population_actor_steps"):
             value = getattr(self, name)
             if isinstance(value, bool) or int(value) != value:
                 raise ValueError(f"ESTrainingOptions.{name} must be an integer, got {value!r}.")
@@ -198,8 +208,9 @@ class ESTrainingOptions:
             if name in positive and value < 1:
                 raise ValueError(f"ESTrainingOptions.{name} must be a positive integer, got {value!r}.")
             setattr(self, name, value)
-        if self.train_epochs < 0:
-            raise ValueError(f"ESTrainingOptions.train_epochs must be >= 0, got {self.train_epochs}.")
+        for name in ("train_epochs", "population_actor_steps"):
+            if getattr(self, name) < 0:
+                raise ValueError(f"ESTrainingOptions.{name} must be >= 0, got {getattr(self, name)}.")
         if not 1 <= self.percentage_elite_size <= 100:
             raise ValueError(f"ESTrainingOptions.percentage_elite_size must be in 1..100, got {self.percentage_elite_size}.")
         for name in ("num_workers", "gradient_steps_per_epoch"):
@@ -551,6 +562,36 @@ class ESTrainer:
         eps = self.rng.standard_normal((n, self.num_parameters))
         return (self.mean + eps * np.sqrt(self.variance)).astype(np.float32)
 
+    def improve_half(self, population: np.ndarray, steps: int) -> np.ndarray:
+        """CEM-RL's step: the first half of ``population`` (rows: actor parameter vectors), each
+        after ``steps`` gradient steps of TD3's actor loss ``-Q1(s, actor(s))`` on mini-batches of
+        the shared buffer, with a fresh Adam optimiser each. The TD3 actor's own parameters are
+        put back. Returns the population unchanged while the buffer holds too little to learn."""
+        agent = self.agent
+        batch = int(agent.batch_size)
+        if agent.replay_buffer.size() < max(batch, int(agent.learning_starts)):
+            return population
+        own = self.actor_vector()
+        lr = float(agent.actor.optimizer.param_groups[0]["lr"])
+        out = population.copy()
+        agent.policy.set_training_mode(True)
+        try:
+            for i in range(len(population) // 2):
+                self.load_actor_vector(population[i])
+                optimiser = th.optim.Adam(agent.actor.parameters(), lr=lr)
+                for _ in range(int(steps)):
+                    data = agent.replay_buffer.sample(batch)
+                    loss = -agent.critic.q1_forward(data.observations, agent.actor(data.observations)).mean()
+                    optimiser.zero_grad()
+                    loss.backward()
+                    optimiser.step()
+                out[i] = self.actor_vector()
+        finally:
+            agent.critic.optimizer.zero_grad()  # the actor loss left gradients on the critic
+            agent.policy.set_training_mode(False)
+            self.load_actor_vector(own)
+        return out
+
     def episode_seeds(self, generation: int, n: int, episodes: int) -> np.ndarray:
         """Reset seeds of generation ``generation``: row ``i`` for individual ``i``, one per episode."""
         ss = np.random.SeedSequence([self.base_seed, 2, int(generation)])
@@ -617,6 +658,8 @@ class ESTrainer:
     def _generation(self, opts: ESTrainingOptions, evaluator, wall0: float, t0: float) -> dict:
         agent, P = self.agent, opts.population_size
         population = self.sample_population(P)
+        if opts.population_actor_steps:
+            population = self.improve_half(population, opts.population_actor_steps)
         rl_actor = self.actor_vector()
         candidates = np.vstack([population, rl_actor[None]])
         seeds = self.episode_seeds(self.generation, len(candidates), opts.evaluations_per_individual)
