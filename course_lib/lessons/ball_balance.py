@@ -24,6 +24,8 @@ __all__ = [
     "record_episode",
     "show_3d",
     "evaluate_robust",
+    "SmoothedAgent",
+    "robustness_table",
     "ROBUST_BALLS",
     "plate_closeup",
     "fix_random_streams",
@@ -45,6 +47,7 @@ OBSERVATION_NAMES = (
     "tau6_prev", "tau7_prev",
     "ball_radius", "ball_mass",
 )  # fmt: skip
+_PREVIOUS_TORQUES = slice(18, 20)  # tau6_prev, tau7_prev in the observation
 ACTION_NAMES = ("tau6", "tau7")  # normalised torques of joints 6 (wrist) and 7 (hand)
 REWARD_TERMS = ("R_ball", "R_plate", "R_control")
 
@@ -252,3 +255,39 @@ def show_3d(model, trajectory, html_path=None, live: bool = False, height: int =
     from . import get_lesson
 
     return _show_3d(model, trajectory, html_path=html_path, live=live, height=height, camera=get_lesson("ball_balance").view)
+
+
+class SmoothedAgent:
+    """An agent whose actions pass through a first-order low-pass filter:
+    ``a_t = smoothing * a_(t-1) + (1 - smoothing) * agent(obs_t)``, restarted at each reset (an
+    observation whose previous torques are zero). ``smoothing`` in [0, 1): 0 is the agent as it is."""
+
+    def __init__(self, agent, smoothing: float):
+        if not 0.0 <= float(smoothing) < 1.0:
+            raise ValueError(f"smoothing must be in [0, 1), got {smoothing!r}.")
+        self.agent, self.smoothing = agent, float(smoothing)
+        self._last = None
+
+    def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
+        action, _ = self.agent.predict(observation, deterministic=deterministic)
+        obs = np.asarray(observation, dtype=float).reshape(-1)
+        if self._last is None or not np.any(obs[_PREVIOUS_TORQUES]):  # a new episode
+            self._last = np.asarray(action, dtype=np.float32)
+        else:
+            self._last = (self.smoothing * self._last + (1.0 - self.smoothing) * action).astype(np.float32)
+        return self._last.copy(), None
+
+
+def robustness_table(reports: dict) -> str:
+    """A text table of :func:`evaluate_robust` reports ``{agent label: report}``: mean return and
+    drops for each ball."""
+    labels = list(reports)
+    balls = list(ROBUST_BALLS)
+    lines = [f"{'ball':<16}" + "".join(f"{label:>28}" for label in labels)]
+    for ball in balls:
+        cells = []
+        for label in labels:
+            b = reports[label]["balls"][ball]
+            cells.append(f"{b['mean_return']:>16.0f} ({b['falls']} drops)")
+        lines.append(f"{ball:<16}" + "".join(f"{c:>28}" for c in cells))
+    return "\n".join(lines)

@@ -48,9 +48,10 @@ def agent_to_use(lesson, trained):
         return trained, f"the agent trained above, barely trained: no shipped agent to load ({exc})"
 
 
-def show_shipped_training(lesson, plot: bool = True) -> dict | None:
+def show_shipped_training(lesson, plot: bool = True, losses: bool = False) -> dict | None:
     """Print how the shipped agent was trained (command, budget, time) and plot its training
-    curves; returns its manifest entry (``None`` when no agent ships)."""
+    curves (and, with ``losses``, its actor and critic losses); returns its manifest entry
+    (``None`` when no agent ships)."""
     import matplotlib.pyplot as plt
 
     entry = load_manifest().get(lesson.pretrained)
@@ -70,8 +71,14 @@ def show_shipped_training(lesson, plot: bool = True) -> dict | None:
     if plot:
         history = pretrained_dir() / f"{lesson.pretrained}.result.json"
         if history.is_file():
-            lesson.result_type().load(history).plot(title=f"Training of the shipped agent {lesson.pretrained}")
+            result = lesson.result_type().load(history)
+            result.plot(title=f"Training of the shipped agent {lesson.pretrained}")
             plt.show()
+            if losses and lesson.training_kind == "sb3":
+                from ..viz.plots import plot_losses
+
+                plot_losses(result)
+                plt.show()
     return entry
 
 

@@ -19,6 +19,7 @@ __all__ = [
     "plot_cumulative_reward",
     "plot_learning_curves",
     "plot_push_test",
+    "plot_tank_schematic",
 ]
 
 
@@ -501,4 +502,41 @@ def plot_push_test(result: dict, ax=None, title: str | None = None):
     ax.set(xlabel="sideways push (N, for the push's duration)", ylabel="episodes that kept walking (%)", ylim=(0, 105))
     ax.set_title(title or "Pushed sideways: how often the robot recovers")
     ax.grid(True, axis="y", alpha=0.3)
+    return fig
+
+
+def plot_tank_schematic(level: float = 0.55, target: float = 0.75, ax=None, title: str | None = None):
+    """A schematic of lesson 4's water tank: the pump (voltage ``V``) filling it at ``b V``, the
+    valve draining it at ``a sqrt(H)``, the level ``H`` and the reference it should reach.
+    ``level`` and ``target`` are drawn as fractions of the tank's height."""
+    from matplotlib import patches
+
+    fig, ax = _axes(ax)
+    ax.set_aspect("equal")
+    x0, x1, y0, y1 = 2.0, 6.0, 1.0, 6.0
+    water = y0 + level * (y1 - y0)
+    ax.add_patch(patches.Rectangle((x0, y0), x1 - x0, water - y0, color="tab:blue", alpha=0.35))
+    ax.plot([x0, x0, x1, x1], [y1, y0, y0, y1], color="black", lw=2.5)
+    ref = y0 + target * (y1 - y0)
+    ax.plot([x0, x1], [ref, ref], color="tab:green", ls="--", lw=1.5)
+    ax.text(x1 + 0.15, ref, "reference $h_f$", va="center", color="tab:green")
+    ax.annotate("", xy=(x0 - 0.3, water), xytext=(x0 - 0.3, y0), arrowprops={"arrowstyle": "<->"})
+    ax.text(x0 - 0.45, (y0 + water) / 2, "$H$", ha="right", va="center", fontsize=12)
+    ax.text((x0 + x1) / 2, (y0 + water) / 2, "area $A$", ha="center", va="center")
+    # pump and inflow
+    ax.add_patch(patches.Circle((0.8, y1 + 0.9), 0.6, fill=False, lw=2))
+    ax.text(0.8, y1 + 0.9, "pump", ha="center", va="center", fontsize=8)
+    ax.plot([1.4, 3.0, 3.0], [y1 + 0.9, y1 + 0.9, y1 + 0.2], color="tab:blue", lw=2)
+    ax.annotate("", xy=(3.0, water + 0.15), xytext=(3.0, y1 + 0.2), arrowprops={"arrowstyle": "->", "color": "tab:blue"})
+    ax.text(3.2, y1 + 1.15, "inflow $b\\,V$ (the agent sets $V$)", fontsize=10)
+    # valve and outflow
+    ax.plot([x1 - 0.8, x1 - 0.8, x1 + 1.6], [y0, y0 - 0.5, y0 - 0.5], color="tab:blue", lw=2)
+    ax.add_patch(patches.Polygon([[x1 + 0.2, y0 - 0.25], [x1 + 0.2, y0 - 0.75], [x1 + 0.7, y0 - 0.5]], color="gray"))
+    ax.add_patch(patches.Polygon([[x1 + 1.2, y0 - 0.25], [x1 + 1.2, y0 - 0.75], [x1 + 0.7, y0 - 0.5]], color="gray"))
+    ax.annotate("", xy=(x1 + 2.4, y0 - 0.5), xytext=(x1 + 1.6, y0 - 0.5), arrowprops={"arrowstyle": "->", "color": "tab:blue"})
+    ax.text(x1 + 0.7, y0 - 1.1, "valve: outflow $a\\sqrt{H}$", ha="center", fontsize=10)
+    ax.text((x0 + x1) / 2, y0 - 2.0, "$A\\,dH/dt = b\\,V - a\\sqrt{H}$", ha="center", fontsize=13)
+    ax.set(xlim=(-0.2, 9.5), ylim=(-1.5, 8.5))
+    ax.axis("off")
+    ax.set_title(title or "The water tank: the agent drives the pump to bring the level H to the reference")
     return fig
