@@ -93,12 +93,11 @@ LESSONS: dict[str, Lesson] = {
             episodes=10,
         ),
         module="ball_balance",
-        training_minutes=(6, 12),
+        training_minutes=(7, 14),
         env_kwargs={"randomize_ball": True, "ball_mass_range": (0.5, 2.0), "ball_radius_range": (0.75, 1.25)},
         evaluator="evaluate_robust",
         view={"target_body": "plate", "distance": 1.1, "direction": (0.6, -1.0, 0.8)},
         plots={"ball on the plate (m)": ["obs/ball_x", "obs/ball_y"], "torques (normalised)": ["action/tau6", "action/tau7"]},
-        published=False,
     ),
     "quadruped": Lesson(
         name="quadruped",

@@ -25,6 +25,7 @@ __all__ = [
     "show_3d",
     "evaluate_robust",
     "SmoothedAgent",
+    "reset_positions",
     "robustness_table",
     "ROBUST_BALLS",
     "plate_closeup",
@@ -291,3 +292,13 @@ def robustness_table(reports: dict) -> str:
             cells.append(f"{b['mean_return']:>16.0f} ({b['falls']} drops)")
         lines.append(f"{ball:<16}" + "".join(f"{c:>28}" for c in cells))
     return "\n".join(lines)
+
+
+def reset_positions(resets: int = 200, seed: int = 0) -> np.ndarray:
+    """The ball's starting ``(x, y)`` on the plate (m) after ``resets`` random resets (seeds
+    ``seed, seed + 1, ...``), ``(resets, 2)``."""
+    env = make_env()
+    try:
+        return np.array([env.reset(seed=seed + i)[1]["ball_position"][:2] for i in range(resets)])
+    finally:
+        env.close()

@@ -20,6 +20,7 @@ __all__ = [
     "plot_learning_curves",
     "plot_push_test",
     "plot_tank_schematic",
+    "plot_reset_positions",
 ]
 
 
@@ -539,4 +540,25 @@ def plot_tank_schematic(level: float = 0.55, target: float = 0.75, ax=None, titl
     ax.set(xlim=(-0.2, 9.5), ylim=(-1.5, 8.5))
     ax.axis("off")
     ax.set_title(title or "The water tank: the agent drives the pump to bring the level H to the reference")
+    return fig
+
+
+def plot_reset_positions(points, plate_half_size: float, reset_range: float | None = None, ax=None, title: str | None = None):
+    """Where random resets put the ball, as seen from above: ``points`` ``(n, 2)`` (m) on the
+    plate's square, with the square the resets draw from (``reset_range``, half-width, m)."""
+    from matplotlib import patches
+
+    fig, ax = _axes(ax)
+    pts = 100 * np.asarray(points, dtype=float)
+    h = 100 * plate_half_size
+    ax.add_patch(patches.Rectangle((-h, -h), 2 * h, 2 * h, fill=False, lw=2, color="black", label="plate edge"))
+    if reset_range is not None:
+        r = 100 * reset_range
+        ax.add_patch(patches.Rectangle((-r, -r), 2 * r, 2 * r, fill=False, ls="--", color="tab:orange", label="reset range"))
+    ax.scatter(pts[:, 0], pts[:, 1], s=10, alpha=0.6, color="tab:blue", label=f"{len(pts)} resets")
+    ax.plot(0, 0, "k+", ms=12)
+    ax.set(xlabel="x on the plate (cm)", ylabel="y on the plate (cm)", xlim=(-1.1 * h, 1.1 * h), ylim=(-1.1 * h, 1.1 * h))
+    ax.set_aspect("equal")
+    ax.legend(loc="upper right", fontsize=8)
+    ax.set_title(title or "Where the ball starts after a random reset")
     return fig

@@ -1,0 +1,162 @@
+"""Pictures of the parts a learner should see rather than read: an agent's networks as layer
+diagrams with their parameter counts, and the ES-RL loop."""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["network_layers", "plot_network", "plot_es_loop"]
+
+_ACTIVATIONS = {"ReLU": "ReLU", "Tanh": "tanh", "Softplus": "softplus", "Sigmoid": "sigmoid", "ELU": "ELU"}
+
+
+def _chain(module) -> list[dict]:
+    """The Linear layers of ``module`` in order, each with the activation that follows it."""
+    import torch.nn as nn
+
+    layers: list[dict] = []
+    for sub in module.modules():
+        if isinstance(sub, nn.Linear):
+            layers.append(
+                {
+                    "kind": "Linear",
+                    "inputs": sub.in_features,
+                    "outputs": sub.out_features,
+                    "parameters": sub.weight.numel() + (sub.bias.numel() if sub.bias is not None else 0),
+                    "activation": None,
+                }
+            )
+        elif type(sub).__name__ in _ACTIVATIONS and layers:
+            layers[-1]["activation"] = _ACTIVATIONS[type(sub).__name__]
+    return layers
+
+
+def network_layers(module) -> dict[str, list[dict]]:
+    """The layers of an actor or critic network as ``{branch: [layer, ...]}``.
+
+    A critic with separate observation and action paths (``observation_path``, ``action_path``,
+    ``trunk``, as the course's ``PathQNetwork``) gives three branches; any other module one,
+    ``"layers"``. Each layer: ``inputs``, ``outputs``, ``parameters`` and the ``activation``
+    after it (``None`` for a linear output)."""
+    if all(hasattr(module, name) for name in ("observation_path", "action_path", "trunk")):
+        return {
+            "observation path": _chain(module.observation_path),
+            "action path": _chain(module.action_path),
+            "joint layers": _chain(module.trunk),
+        }
+    return {"layers": _chain(module)}
+
+
+def _box(ax, x, y, w, h, text, colour):
+    from matplotlib import patches
+
+    ax.add_patch(patches.FancyBboxPatch((x - w / 2, y - h / 2), w, h, boxstyle="round,pad=0.02", fc=colour, ec="black", lw=1))
+    ax.text(x, y, text, ha="center", va="center", fontsize=8.5)
+
+
+def _arrow(ax, start, end):
+    ax.annotate("", xy=end, xytext=start, arrowprops={"arrowstyle": "->", "lw": 1})
+
+
+def plot_network(module, title: str | None = None, input_names: tuple[str, str] = ("observation", "action"), ax=None):
+    """A layer diagram of an actor or critic network (a torch module), top to bottom: one box per
+    linear layer with its sizes, activation and parameter count, and the total in the title."""
+    import matplotlib.pyplot as plt
+
+    branches = network_layers(module)
+    total = sum(layer["parameters"] for layers in branches.values() for layer in layers)
+    if ax is None:
+        rows = max(len(v) for v in branches.values()) + (len(branches.get("joint layers", [])) if len(branches) > 1 else 0)
+        fig, ax = plt.subplots(figsize=(6.5 if len(branches) > 1 else 4.2, 1.1 * rows + 1.6))
+    fig = ax.figure
+    w, h, dy = 2.6, 0.62, 1.0
+
+    def label(layer):
+        act = f", {layer['activation']}" if layer["activation"] else " (linear)"
+        return f"{layer['inputs']} -> {layer['outputs']}{act}\n{layer['parameters']:,} parameters"
+
+    if len(branches) == 1:
+        layers = branches["layers"]
+        y = 0.0
+        _box(ax, 0, y, w, h, f"{input_names[0]}: {layers[0]['inputs']}" if layers else input_names[0], "#e8e8e8")
+        for layer in layers:
+            _arrow(ax, (0, y - h / 2), (0, y - dy + h / 2))
+            y -= dy
+            _box(ax, 0, y, w, h, label(layer), "#cfe2f3")
+        ax.set_xlim(-2, 2)
+        bottom = y
+    else:
+        columns = {"observation path": -1.6, "action path": 1.6}
+        ends = []
+        for (branch, x), name in zip(columns.items(), input_names, strict=True):
+            layers = branches[branch]
+            y = 0.0
+            _box(ax, x, y, w, h, f"{name}: {layers[0]['inputs'] if layers else '?'}", "#e8e8e8")
+            for layer in layers:
+                _arrow(ax, (x, y - h / 2), (x, y - dy + h / 2))
+                y -= dy
+                _box(ax, x, y, w, h, label(layer), "#cfe2f3")
+            ends.append((x, y))
+        y = min(e[1] for e in ends) - dy
+        merge = (
+            "concatenated"
+            if branches["joint layers"]
+            and branches["joint layers"][0]["inputs"] > max((branches[b][-1]["outputs"] if branches[b] else 0) for b in columns)
+            else "joined"
+        )
+        for x, yy in ends:
+            _arrow(ax, (x, yy - h / 2), (0, y + h / 2))
+        _box(ax, 0, y, w, h * 0.7, merge, "#f4e1c1")
+        for layer in branches["joint layers"]:
+            _arrow(ax, (0, y - h / 2), (0, y - dy + h / 2))
+            y -= dy
+            _box(ax, 0, y, w, h, label(layer), "#d9ead3")
+        ax.set_xlim(-3.2, 3.2)
+        bottom = y
+    ax.set_ylim(bottom - 0.8, 0.8)
+    ax.axis("off")
+    ax.set_title(f"{title or type(module).__name__}: {total:,} parameters")
+    return fig
+
+
+_ES_STEPS = (
+    ("sample", "draw actors from the\nsearch distribution\n(mean, variance)"),
+    ("evaluate", "run each actor (and the\nTD3 actor) for greedy\nepisodes: fitness = return"),
+    ("store", "every transition goes\ninto one shared\nreplay buffer"),
+    ("select", "keep the elite:\nthe fittest half"),
+    ("update", "new mean and variance\nfrom the elite\n(weighted mixing)"),
+    ("train", "TD3 learns from the\nbuffer: critics and\nthe TD3 actor"),
+)
+
+
+def plot_es_loop(cem_rl: bool = False, ax=None):
+    """The ES-RL loop of one generation as a cycle of boxes. ``cem_rl=True`` adds the CEM-RL
+    paper's step: half of the sampled actors take gradient steps on the critic before they are
+    evaluated."""
+    import matplotlib.pyplot as plt
+
+    if ax is None:
+        fig, ax = plt.subplots(figsize=(9.5, 6.5))
+    fig = ax.figure
+    steps = list(_ES_STEPS)
+    if cem_rl:
+        steps.insert(1, ("improve half", "CEM-RL: half of them take\ngradient steps on the\ncritic (actor loss)"))
+    n = len(steps)
+    angles = np.pi / 2 - 2 * np.pi * np.arange(n) / n
+    rx, ry, w, h = 3.5, 2.6, 2.4, 1.0
+    points = [(rx * np.cos(a), ry * np.sin(a)) for a in angles]
+    for (name, text), (x, y) in zip(steps, points, strict=True):
+        colour = "#f4e1c1" if name == "improve half" else ("#d9ead3" if name == "train" else "#cfe2f3")
+        _box(ax, x, y, w, h, f"{name}\n{text}", colour)
+    for i in range(n):
+        (x0, y0), (x1, y1) = points[i], points[(i + 1) % n]
+        d = np.array([x1 - x0, y1 - y0])
+        d /= np.linalg.norm(d)
+        _arrow(ax, (x0 + d[0] * 1.25, y0 + d[1] * 0.55), (x1 - d[0] * 1.25, y1 - d[1] * 0.55))
+    ax.text(0, 0.25, "one generation", ha="center", va="center", fontsize=11, fontweight="bold")
+    ax.text(0, -0.35, "the TD3 actor competes\nfor the elite", ha="center", va="center", fontsize=8.5)
+    ax.set(xlim=(-5, 5), ylim=(-3.4, 3.4))
+    ax.set_aspect("equal")
+    ax.axis("off")
+    ax.set_title("ES-RL: " + ("CEM-RL's variant" if cem_rl else "the original's loop"))
+    return fig
