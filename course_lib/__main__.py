@@ -178,6 +178,12 @@ def cmd_train(args) -> int:
         options = TrainingOptions.from_dict(config["training"])
         evaluator = Evaluator.from_dict(config["evaluator"]) if config.get("evaluator") else None
         progress = not args.no_progress
+        callbacks = []
+        warmup = int(config.get("warm_start", {}).get("critic_warmup_steps", 0)) if args.init_from else 0
+        if warmup:
+            from .training import CriticWarmup
+
+            callbacks.append(CriticWarmup(warmup))
         result = train(
             agent,
             options=options,
@@ -186,6 +192,7 @@ def cmd_train(args) -> int:
             resume=args.resume,
             progress_bar=progress,
             stop_condition=stop_condition,
+            callbacks=callbacks,
         )
     wall = time.perf_counter() - t0
     agent.save(run_dir / "final.zip")

@@ -15,6 +15,8 @@ course_lib/QuadrupedWalk-v0:
     std: 0.1                     # action units ([-1, 1] normalised torques)
     mean_attraction: 1.0
   gradient_threshold: 1.0
+  warm_start:                    # with --init-from: an actor and critic trained on another reward
+    critic_warmup_steps: 20000   # the actor waits while the critic learns this reward's values
   networks:
     actor: [256, 256]
     critic: {observation: [256], action: [256], joint: [256]}

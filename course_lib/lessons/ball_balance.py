@@ -92,18 +92,25 @@ def simulate(agent, env: gym.Env | None = None, seed: int | None = 0, ball_posit
     return out
 
 
+#: Arm resets from which the bar starts the ball at BAR_START (the corner of the reset range).
+BAR_START_RESETS = 10
+
+
 def evaluate(agent, episodes: int = 20, seed: int = 0) -> dict:
     """The lesson's bar: mean greedy return >= 700 over ``episodes`` random resets, the ball on
-    the plate in every one, and from (0.1, -0.1) the ball within 1 cm of the centre at the end."""
+    the plate in every one, and from (0.1, -0.1) m, after each of :data:`BAR_START_RESETS`
+    random arm resets (seeds ``seed, seed + 1, ...``), the ball within 1 cm of the centre at the
+    end (``final_distance_from_0.1_-0.1`` is the farthest)."""
     env = make_env()
     try:
         runs = [simulate(agent, env=env, seed=seed + i) for i in range(episodes)]
-        start = simulate(agent, env=env, seed=seed, ball_position=BAR_START)
+        starts = [simulate(agent, env=env, seed=seed + i, ball_position=BAR_START) for i in range(BAR_START_RESETS)]
     finally:
         env.close()
     returns = [r["return"] for r in runs]
-    final_distance = float(np.linalg.norm(start["ball_xy"][-1]))
-    passed = float(np.mean(returns)) >= BAR_RETURN and not any(r["fell"] for r in runs) and not start["fell"]
+    distances = [float(np.linalg.norm(r["ball_xy"][-1])) for r in starts]
+    final_distance = max(distances)
+    passed = float(np.mean(returns)) >= BAR_RETURN and not any(r["fell"] for r in runs) and not any(r["fell"] for r in starts)
     passed = passed and final_distance <= BAR_FINAL_DISTANCE
     return {
         "passed": bool(passed),
@@ -113,6 +120,8 @@ def evaluate(agent, episodes: int = 20, seed: int = 0) -> dict:
         "falls": int(sum(r["fell"] for r in runs)),
         "returns": returns,
         "final_distance_from_0.1_-0.1": final_distance,
+        "start_falls": int(sum(r["fell"] for r in starts)),
+        "start_distances": distances,
     }
 
 

@@ -1,6 +1,6 @@
 """The original toolbox's training vocabulary, driving SB3 through callbacks."""
 
-from .callbacks import TrainingMonitor, evaluate_policy_returns
+from .callbacks import CriticWarmup, TrainingMonitor, evaluate_policy_returns
 from .es_rl import ESResult, ESTrainer, ESTrainingOptions, train_es
 from .options import CRITERIA, Evaluator, TrainingOptions
 from .results import TrainingResult
@@ -9,6 +9,7 @@ from .train import SHORT_MODE_STEPS, CheckpointError, short_mode, train
 __all__ = [
     "CRITERIA",
     "CheckpointError",
+    "CriticWarmup",
     "ESResult",
     "ESTrainer",
     "ESTrainingOptions",

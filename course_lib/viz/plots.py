@@ -21,6 +21,10 @@ __all__ = [
     "plot_push_test",
     "plot_tank_schematic",
     "plot_reset_positions",
+    "show_images",
+    "plot_noise",
+    "plot_penalties",
+    "plot_two_rewards",
 ]
 
 
@@ -561,4 +565,61 @@ def plot_reset_positions(points, plate_half_size: float, reset_range: float | No
     ax.set_aspect("equal")
     ax.legend(loc="upper right", fontsize=8)
     ax.set_title(title or "Where the ball starts after a random reset")
+    return fig
+
+
+def show_images(images: dict, width: float = 4.6, title: str | None = None):
+    """Rendered frames side by side, ``{caption: RGB array}``; returns the figure."""
+    import matplotlib.pyplot as plt
+
+    n = max(1, len(images))
+    first = next(iter(images.values())) if images else np.zeros((3, 4, 3))
+    aspect = first.shape[0] / first.shape[1]
+    fig, axes = plt.subplots(1, n, figsize=(width * n, width * aspect + 0.6), constrained_layout=True)
+    for ax, (caption, image) in zip(np.atleast_1d(axes), images.items(), strict=False):
+        ax.imshow(image)
+        ax.set_title(caption)
+        ax.axis("off")
+    if title:
+        fig.suptitle(title)
+    return fig
+
+
+def plot_noise(noise: np.ndarray, dt: float, columns: int = 3, ax=None, title: str | None = None):
+    """The first ``columns`` components of an exploration-noise sample ``(steps, n)`` against
+    time (``dt`` s per step)."""
+    fig, ax = _axes(ax)
+    noise = np.asarray(noise, dtype=float)
+    ax.plot(dt * np.arange(1, len(noise) + 1), noise[:, :columns], lw=1.2)
+    ax.set(xlabel="time (s)", ylabel="noise (action units)")
+    ax.set_title(title or f"Exploration noise of {columns} joints over one episode")
+    ax.grid(True, alpha=0.3)
+    return fig
+
+
+def plot_penalties(penalties: dict, xmin: float, xmax: float, ax=None, title: str | None = None):
+    """Penalty functions ``{name: f(x, xmin, xmax)}`` against ``x``, with the allowed band shaded."""
+    fig, ax = _axes(ax)
+    span = xmax - xmin
+    x = np.linspace(xmin - span / 2, xmax + span / 2, 801)
+    ax.axvspan(xmin, xmax, color="tab:green", alpha=0.1, label="inside the bounds")
+    for name, f in penalties.items():
+        ax.plot(x, f(x, xmin, xmax), lw=2, label=name)
+    ax.set(xlabel="x", ylabel="penalty", ylim=(-0.05, 1.6))
+    ax.set_title(title or f"Penalties for {xmin:g} <= x <= {xmax:g}")
+    ax.grid(alpha=0.3)
+    ax.legend(loc="upper center", ncols=3)
+    return fig
+
+
+def plot_two_rewards(t, rewards: dict, ax=None, title: str | None = None):
+    """Several per-step rewards of one episode, ``{label: values}``, against the times ``t`` of
+    the steps."""
+    fig, ax = _axes(ax)
+    for k, (label, values) in enumerate(rewards.items()):
+        ax.plot(t, values, lw=2, ls="-" if k == 0 else "--", label=label)
+    ax.set(xlabel="time (s)", ylabel="reward of the step")
+    ax.set_title(title or "Rewards along one episode")
+    ax.grid(alpha=0.3)
+    ax.legend()
     return fig
