@@ -84,9 +84,7 @@ def cmd_simulate(args) -> int:
     summary = {k: v for k, v in run.items() if isinstance(v, (int, float, bool, dict))}  # scalars and metrics
     print(json.dumps(summary, indent=2, default=float))
     if args.plot:
-        from .viz import plots
-
-        fig = plots.plot_lesson_run(lesson.name, run)
+        fig = lesson.helpers.plot_run(run)
         fig.savefig(args.plot, dpi=120, bbox_inches="tight")
         print(f"saved {args.plot}")
     return 0
@@ -113,6 +111,8 @@ def cmd_train(args) -> int:
         if lesson.name not in ("quadruped", "biped"):
             raise SystemExit(f"error: --original-reward is for the legged lessons; {lesson.name!r} has the original's reward.")
         env_kwargs = {"fall_penalty": 0.0, "roll_weight": 0.0, "extra_alive_bonus": 0.0}
+    if args.init_from:  # a warm start's own agent options (slower learning rates, say) replace the config's
+        config["agent"] = {**config.get("agent", {}), **config.get("warm_start", {}).get("agent", {})}
     env = lesson.make_env(**env_kwargs)
     agent = build_agent(agent_algorithm(lesson.algorithm), env, config=config, seed=args.seed)
     if args.init_from:  # a warm start: every network from a saved agent, the rest as configured

@@ -97,3 +97,48 @@ def test_meshcat_html_opens_framed_on_the_robot_at_its_first_frame(browser, tmp_
     ys, xs = np.nonzero(robot)
     cx, cy = xs.mean() / w, ys.mean() / h
     assert 1 / 3 <= cx <= 2 / 3 and 1 / 3 <= cy <= 2 / 3, f"{name}: the robot's centre is at ({cx:.2f}, {cy:.2f}) of the frame"
+
+
+def test_rerun_viewer_shows_the_recording_in_the_lessons_layout(browser, tmp_path):
+    """The rerun web viewer (the one the notebook widget embeds) opens the lesson's recording in
+    its layout: the robot in the 3-D view on the left, the key plots on the right, and not rerun's
+    welcome screen (which has neither)."""
+    import socket
+    import uuid
+
+    import rerun as rr
+
+    from course_lib.lessons.notebook import lesson_blueprint
+    from course_lib.viz.rerun_viz import log_episode
+
+    def free_port():
+        with socket.socket() as s:
+            s.bind(("127.0.0.1", 0))
+            return s.getsockname()[1]
+
+    lesson = LESSONS["biped"]
+    model, trajectory = _short_episode("biped")
+    blueprint = lesson_blueprint(lesson, model, trajectory)
+    rrd = log_episode(model, trajectory, tmp_path / "biped.rrd", app_id="biped", blueprint=blueprint)
+    rec = rr.RecordingStream("viewer_check", recording_id=str(uuid.uuid4()))
+    url = rec.serve_grpc(grpc_port=free_port(), default_blueprint=blueprint)
+    rec.log_file_from_path(rrd)
+    web_port = free_port()
+    rr.serve_web_viewer(web_port=web_port, open_browser=False, connect_to=url)
+    page = browser.new_page(viewport={"width": 1200, "height": 700})
+    page.goto(f"http://127.0.0.1:{web_port}/?url={url}")
+    legs = plots = 0
+    for _ in range(60):  # the viewer's WebAssembly loads, connects and draws: poll for the picture
+        page.wait_for_timeout(1000)
+        shot = _screenshot(page)
+        left, right = shot[60:520, :700], shot[60:520, 730:]
+        r, g, b = (left[..., k] for k in range(3))
+        legs = int(np.sum((r > 150) & (g > 60) & (g < 140) & (b < 60)))  # the biped's orange legs
+        r, g, b = (right[..., k] for k in range(3))
+        plots = int(np.sum((g > 150) & (b < 120) & (r < 200)))  # the green and olive series lines
+        if legs > 200 and plots > 200:
+            break
+    page.close()
+    rec.disconnect()
+    assert legs > 200, "no robot in the rerun viewer's 3-D view (the welcome screen, or an empty view)"
+    assert plots > 200, "no plotted series in the rerun viewer"

@@ -17,6 +17,9 @@ course_lib/QuadrupedWalk-v0:
   gradient_threshold: 1.0
   warm_start:                    # with --init-from: an actor and critic trained on another reward
     critic_warmup_steps: 20000   # the actor waits while the critic learns this reward's values
+    agent:
+      actor_learning_rate: 1.0e-4  # then it changes slowly: at 1e-3 the walker forgot how to walk
+      critic_learning_rate: 1.0e-3
   networks:
     actor: [256, 256]
     critic: {observation: [256], action: [256], joint: [256]}

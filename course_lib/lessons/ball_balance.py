@@ -10,6 +10,7 @@ from .common import episode_series, fix_random_streams, restore_random_streams
 from .common import show_3d as _show_3d
 
 __all__ = [
+    "plot_run",
     "ENV_ID",
     "BAR_RETURN",
     "BAR_START",
@@ -311,3 +312,11 @@ def reset_positions(resets: int = 200, seed: int = 0) -> np.ndarray:
         return np.array([env.reset(seed=seed + i)[1]["ball_position"][:2] for i in range(resets)])
     finally:
         env.close()
+
+
+def plot_run(run: dict):
+    """The lesson's figure of one :func:`simulate` episode: the ball's path on the plate."""
+    from ..envs.kinova_ball_balance import KinovaBallBalanceEnv
+    from ..viz.plots import plot_ball_path
+
+    return plot_ball_path(run, KinovaBallBalanceEnv.PLATE_HALF_SIZE)

@@ -6,7 +6,7 @@ from __future__ import annotations
 from ..pretrained import PretrainedError, load_manifest, load_pretrained, pretrained_dir
 from ..training import short_mode
 
-__all__ = ["costs", "agent_to_use", "show_shipped_training", "bar_summary", "bar_episodes", "record_and_show"]
+__all__ = ["costs", "agent_to_use", "show_shipped_training", "bar_summary", "bar_episodes", "record_and_show", "lesson_blueprint"]
 
 #: Reset episodes the bar cell runs in short mode (a hint of the verdict, within the minute).
 SHORT_BAR_EPISODES = 3
@@ -110,9 +110,16 @@ def record_and_show(lesson, model, trajectory, path, height: int = 520):
     view and its key plots, :attr:`~course_lib.lessons.Lesson.plots`) and show it in the notebook's
     rerun viewer. Returns ``(path, viewer)``; the viewer is ``None`` when it cannot be shown (the
     reason is printed, the file is still written)."""
-    from ..viz.rerun_viz import episode_blueprint, log_episode, show_inline
+    from ..viz.rerun_viz import log_episode, show_inline
 
-    blueprint = episode_blueprint(lesson.plots, track=lesson.track)
-    rrd = log_episode(model, trajectory, path, app_id=lesson.name, blueprint=blueprint)
+    rrd = log_episode(model, trajectory, path, app_id=lesson.name, blueprint=lesson_blueprint(lesson, model, trajectory))
     print(f"wrote {rrd} ({rrd.stat().st_size / 1e6:.1f} MB); open it any time with `rerun {rrd}`")
-    return rrd, show_inline(rrd, height=height, blueprint=episode_blueprint(lesson.plots, track=lesson.track))
+    return rrd, show_inline(rrd, height=height, blueprint=lesson_blueprint(lesson, model, trajectory))
+
+
+def lesson_blueprint(lesson, model, trajectory):
+    """The lesson's rerun layout for a trajectory: the 3-D view framed on the robot at the first
+    state (following it when the lesson says so) and the lesson's key plots."""
+    from ..viz.rerun_viz import episode_blueprint, eye_on_robot
+
+    return episode_blueprint(lesson.plots, track=lesson.track, eye=eye_on_robot(model, trajectory, lesson.view))

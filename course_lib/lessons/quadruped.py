@@ -24,6 +24,7 @@ from .common import reward_comparison as _reward_comparison
 from .common import show_3d as _show_3d
 
 __all__ = [
+    "plot_run",
     "comparison_table",
     "reward_comparison",
     "push_test",
@@ -265,3 +266,10 @@ def reward_comparison(agents: dict, episodes: int = 10, seed: int = 0, gamma: fl
     """Each agent of ``{label: agent}`` scored under the original's reward and the course's, on
     the same resets (see :func:`~course_lib.lessons.common.reward_comparison`)."""
     return _reward_comparison(agents, simulate, make_env, episodes=episodes, seed=seed, gamma=gamma)
+
+
+def plot_run(run: dict):
+    """The lesson's figure of one :func:`simulate` episode: the gait (height, pitch, speed, torques)."""
+    from ..viz.plots import plot_gait
+
+    return plot_gait(run)

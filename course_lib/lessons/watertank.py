@@ -7,7 +7,7 @@ import numpy as np
 
 from ..envs.water_tank import TankParameters, watertank_requirement
 
-__all__ = ["ENV_ID", "make_env", "simulate", "evaluate", "steady_state_voltage", "mpc_reward_along", "format_metrics"]
+__all__ = ["ENV_ID", "make_env", "simulate", "evaluate", "plot_run", "steady_state_voltage", "mpc_reward_along", "format_metrics"]
 
 ENV_ID = "course_lib/WaterTank-v0"
 
@@ -94,3 +94,11 @@ def format_metrics(metrics: dict) -> str:
         f"overshoot {m['overshoot']:.1f} %, undershoot {m['undershoot']:.1f} %, "
         f"final level {m['final_value']:.3f} m: {verdict}"
     )
+
+
+def plot_run(run: dict):
+    """The lesson's figure of one :func:`simulate` episode: the step response in its band."""
+    from ..envs.water_tank import watertank_requirement
+    from ..viz.plots import plot_step_response
+
+    return plot_step_response(run, watertank_requirement())

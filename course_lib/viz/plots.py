@@ -7,7 +7,6 @@ import numpy as np
 __all__ = [
     "plot_training",
     "plot_step_response",
-    "plot_lesson_run",
     "plot_ball_path",
     "plot_reward_terms",
     "plot_joint_signals",
@@ -97,28 +96,6 @@ def plot_step_response(run: dict, spec=None, ax=None, title: str | None = None, 
     if title:
         ax.set_title(title, fontsize=10)
     return fig
-
-
-def plot_lesson_run(lesson: str, run: dict):
-    """The standard figure of one recorded episode of a lesson."""
-    if lesson == "watertank":
-        from ..envs.water_tank import watertank_requirement
-
-        return plot_step_response(run, watertank_requirement())
-    if lesson == "ball_balance":
-        from ..envs.kinova_ball_balance import KinovaBallBalanceEnv
-
-        return plot_ball_path(run, KinovaBallBalanceEnv.PLATE_HALF_SIZE)
-    if lesson == "quadruped":
-        return plot_gait(run)
-    if lesson == "biped":
-        return plot_cumulative_reward(run)
-    raise ValueError(f"No standard figure for lesson {lesson!r}.")
-
-
-# ----------------------------------------------------------------------------------------------
-# Lesson 1: the ball-balancing arm
-# ----------------------------------------------------------------------------------------------
 
 
 def plot_ball_path(runs, plate_half_size: float, ax=None, title: str | None = None, target_radius: float = 0.01):

@@ -42,7 +42,7 @@ from .recording import GeomSpec, Trajectory, body_names, triangle_mesh, visual_g
 
 os.environ.setdefault("RERUN_NOTEBOOK_ASSET", "serve-local")  # must precede the first `import rerun`
 
-__all__ = ["episode_blueprint", "log_episode", "log_trajectory", "read_rrd", "show_inline", "entity_name"]
+__all__ = ["episode_blueprint", "eye_on_robot", "log_episode", "log_trajectory", "read_rrd", "show_inline", "entity_name"]
 
 TIMELINE = "time"
 
@@ -163,22 +163,46 @@ def episode_blueprint(plots: dict[str, list[str]] | None = None, track: str | No
     ``plots``: ``{title: [series name, ...]}``, one time-series view each (the names as in the
     trajectory, e.g. ``"torso/pitch"``); every other series stays reachable in the blueprint
     panel's tree. ``track``: a body whose frame the 3-D camera follows (a walking robot's
-    torso); ``eye``: ``{"position": (x, y, z), "look_target": (x, y, z)}`` for a fixed camera.
+    torso); ``eye``: ``{"position": (x, y, z), "look_target": (x, y, z)}``, where the camera
+    starts (world frame, m; :func:`eye_on_robot` frames the robot at the first state).
     """
     rr = _rerun()
     rrb = rr.blueprint
-    controls = None
+    kwargs = {}
     if track is not None:
-        controls = rrb.EyeControls3D(tracking_entity=f"world/bodies/{entity_name(track)}")
-    elif eye is not None:
-        controls = rrb.EyeControls3D(position=eye["position"], look_target=eye["look_target"])
+        kwargs["tracking_entity"] = f"world/bodies/{entity_name(track)}"
+    if eye is not None:
+        kwargs.update(position=list(map(float, eye["position"])), look_target=list(map(float, eye["look_target"])))
+    controls = rrb.EyeControls3D(kind="Orbital", **kwargs) if kwargs else None
     robot = rrb.Spatial3DView(origin="world", name="robot", eye_controls=controls)
     views = [
         rrb.TimeSeriesView(origin="/", contents=[entity_name(n) for n in names], name=title)
         for title, names in (plots or {}).items()
     ]
     layout = rrb.Horizontal(robot, rrb.Vertical(*views), column_shares=[3, 2]) if views else robot
-    return rrb.Blueprint(layout, collapse_panels=True)
+    time_panel = rrb.TimePanel(state="collapsed", play_state="playing", loop_mode="all")  # the episode plays, over and over
+    return rrb.Blueprint(layout, time_panel, collapse_panels=True)
+
+
+def eye_on_robot(model: mujoco.MjModel, trajectory: Trajectory, view: dict | None = None) -> dict:
+    """A camera that frames the robot at the trajectory's first state, as the meshcat view does
+    (``view``: :meth:`~course_lib.viz.meshcat_viz.MeshcatScene.frame_camera`'s ``target_body``,
+    ``distance`` and ``direction``): ``{"position", "look_target"}`` for :func:`episode_blueprint`."""
+    from .recording import body_poses
+
+    view = view or {}
+    positions, _ = body_poses(model, np.asarray(trajectory.qpos[:1], dtype=float))
+    if view.get("target_body"):
+        body = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, view["target_body"])
+        target = positions[0, body]
+    else:
+        moving = positions[0, 1:]
+        target = (moving.min(axis=0) + moving.max(axis=0)) / 2.0
+        target = np.asarray(target)
+    size = float(np.max(positions[0, 1:].max(axis=0) - positions[0, 1:].min(axis=0)))
+    distance = float(view.get("distance") or max(2.2 * size, 0.5))
+    direction = np.asarray(view.get("direction", (0.55, -1.0, 0.6)), dtype=float)
+    return {"position": target + distance * direction / np.linalg.norm(direction), "look_target": target}
 
 
 def log_episode(
