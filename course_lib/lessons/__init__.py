@@ -62,6 +62,10 @@ class Lesson:
         return importlib.import_module(f"course_lib.lessons.{self.module}")
 
 
+#: Lesson 1's 3-D view (the plate and the arm, from above) and recording plots, for both its agents.
+_BALL_VIEW = {"target_body": "plate", "distance": 1.1, "direction": (0.6, -1.0, 0.8)}
+_BALL_PLOTS = {"ball on the plate (m)": ["obs/ball_x", "obs/ball_y"], "torques (normalised)": ["action/tau6", "action/tau7"]}
+
 LESSONS: dict[str, Lesson] = {
     "ball_balance": Lesson(
         name="ball_balance",
@@ -77,8 +81,8 @@ LESSONS: dict[str, Lesson] = {
         ),
         module="ball_balance",
         training_minutes=(2.5, 5),
-        view={"target_body": "plate", "distance": 1.1, "direction": (0.6, -1.0, 0.8)},  # the plate and the arm, from above
-        plots={"ball on the plate (m)": ["obs/ball_x", "obs/ball_y"], "torques (normalised)": ["action/tau6", "action/tau7"]},
+        view=_BALL_VIEW,
+        plots=_BALL_PLOTS,
     ),
     "ball_balance_robust": Lesson(
         name="ball_balance_robust",
@@ -96,8 +100,8 @@ LESSONS: dict[str, Lesson] = {
         training_minutes=(7, 14),
         env_kwargs={"randomize_ball": True, "ball_mass_range": (0.5, 2.0), "ball_radius_range": (0.75, 1.25)},
         evaluator="evaluate_robust",
-        view={"target_body": "plate", "distance": 1.1, "direction": (0.6, -1.0, 0.8)},
-        plots={"ball on the plate (m)": ["obs/ball_x", "obs/ball_y"], "torques (normalised)": ["action/tau6", "action/tau7"]},
+        view=_BALL_VIEW,
+        plots=_BALL_PLOTS,
     ),
     "quadruped": Lesson(
         name="quadruped",

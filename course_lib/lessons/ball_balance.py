@@ -6,8 +6,7 @@ import gymnasium as gym
 import numpy as np
 
 from ..envs.kinova_ball_balance import BallParameters
-from .common import episode_series, fix_random_streams, restore_random_streams
-from .common import show_3d as _show_3d
+from .common import episode_series, fix_random_streams, lesson_helpers, restore_random_streams
 
 __all__ = [
     "plot_run",
@@ -260,14 +259,6 @@ def plate_closeup(
 # ----------------------------------------------------------------------------------------------
 
 
-def show_3d(model, trajectory, html_path=None, live: bool = False, height: int = 420):
-    """Replay ``trajectory`` in a meshcat scene framed on the robot as this lesson's record says
-    (:attr:`~course_lib.lessons.Lesson.view`); see :func:`~course_lib.lessons.common.show_3d`."""
-    from . import get_lesson
-
-    return _show_3d(model, trajectory, html_path=html_path, live=live, height=height, camera=get_lesson("ball_balance").view)
-
-
 class SmoothedAgent:
     """An agent whose actions pass through a first-order low-pass filter:
     ``a_t = smoothing * a_(t-1) + (1 - smoothing) * agent(obs_t)``, restarted at each reset (an
@@ -320,3 +311,6 @@ def plot_run(run: dict):
     from ..viz.plots import plot_ball_path
 
     return plot_ball_path(run, KinovaBallBalanceEnv.PLATE_HALF_SIZE)
+
+
+show_3d, _, _ = lesson_helpers("ball_balance", make_env)

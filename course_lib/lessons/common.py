@@ -9,9 +9,11 @@ __all__ = [
     "episode_series",
     "BAR_ACTION_NOISE",
     "evaluate_walking",
+    "walking_functions",
     "walking_report",
     "fix_random_streams",
     "legged_trajectory",
+    "lesson_helpers",
     "comparison_table",
     "push_test",
     "reward_comparison",
@@ -46,7 +48,14 @@ def episode_series(run: dict, observation_names, action_names, reward_terms) -> 
 def simulate_legged(
     agent, env, seed, record_qpos: bool, reward_terms, action_dim: int, original_terms=None, action_noise: float = 0.0
 ) -> dict:
-    """One greedy episode of a legged robot (see the lessons' ``simulate``).
+    """One greedy episode of a legged robot.
+
+    Returns arrays over steps: ``t``, ``obs``, ``action``, ``reward``, each of ``reward_terms``,
+    ``original_rewards`` (the sum of ``original_terms`` per step), ``torso_position``,
+    ``torso_rpy``; and ``return`` (the env's reward), ``original_return``, ``steps``, ``fell``
+    (terminated early), ``termination_reason``, ``travel`` (forward distance, m) and, with
+    ``record_qpos``, ``qpos``. Rows of ``t``, ``obs``, ``torso_*`` and ``qpos`` are states (the
+    reset's first); those of ``action``, ``reward`` and the terms are steps.
 
     ``original_terms``: the reward terms of the original example; their sum over the episode is
     ``original_return`` (the return the bar counts). ``action_noise``: a relative perturbation of
@@ -341,3 +350,54 @@ def comparison_table(scores: dict) -> str:
             f"{s['course_return']:>9.1f}{s['original_discounted']:>13.1f}{s['course_discounted']:>14.1f}"
         )
     return "\n".join(rows)
+
+
+def lesson_helpers(name: str, make_env, simulate=None):
+    """The helpers a lesson module binds to its own env: ``(show_3d, push_test, reward_comparison)``.
+
+    * ``show_3d(model, trajectory, html_path=None, live=False, height=420)``: :func:`show_3d`,
+      framed as the lesson's record says (:attr:`~course_lib.lessons.Lesson.view`);
+    * ``push_test(agent, forces, episodes=3, seed=0, at=3.0, duration=0.1)``: :func:`push_test`
+      on the lesson's env (walking lessons);
+    * ``reward_comparison(agents, episodes=10, seed=0, gamma=0.99)``: :func:`reward_comparison`
+      with the lesson's ``simulate`` (walking lessons).
+    """
+
+    def lesson_show_3d(model, trajectory, html_path=None, live: bool = False, height: int = 420):
+        from . import get_lesson
+
+        return show_3d(model, trajectory, html_path=html_path, live=live, height=height, camera=get_lesson(name).view)
+
+    def lesson_push_test(agent, forces, episodes: int = 3, seed: int = 0, at: float = 3.0, duration: float = 0.1) -> dict:
+        return push_test(agent, make_env, forces, episodes=episodes, seed=seed, at=at, duration=duration)
+
+    def lesson_reward_comparison(agents: dict, episodes: int = 10, seed: int = 0, gamma: float = 0.99) -> dict:
+        return reward_comparison(agents, simulate, make_env, episodes=episodes, seed=seed, gamma=gamma)
+
+    for f, base in ((lesson_show_3d, show_3d), (lesson_push_test, push_test), (lesson_reward_comparison, reward_comparison)):
+        f.__name__ = f.__qualname__ = base.__name__
+        f.__doc__ = f"{base.__doc__.splitlines()[0]} (lesson {name!r}; see course_lib.lessons.common.{base.__name__})"
+    return lesson_show_3d, lesson_push_test, lesson_reward_comparison
+
+
+def walking_functions(name: str, make_env, reward_terms, original_terms, action_dim: int, bar: tuple, episodes: int):
+    """A walking lesson's ``(simulate, evaluate)``, bound to its env and its bar.
+
+    * ``simulate(agent, env=None, seed=0, record_qpos=False, action_noise=0.0)``: one greedy
+      episode, :func:`simulate_legged` with the lesson's reward terms;
+    * ``evaluate(agent, episodes=<the bar's>, seed=0, action_noise=1e-6, stop_early=False)``:
+      :func:`evaluate_walking` with ``bar = (mean_return, best_return, travel, max_falls)``.
+    """
+
+    def simulate(agent, env=None, seed: int | None = 0, record_qpos: bool = False, action_noise: float = 0.0) -> dict:
+        env = env or make_env()
+        return simulate_legged(agent, env, seed, record_qpos, reward_terms, action_dim, original_terms, action_noise)
+
+    def evaluate(
+        agent, episodes: int = episodes, seed: int = 0, action_noise: float = BAR_ACTION_NOISE, stop_early=False
+    ) -> dict:
+        return evaluate_walking(agent, simulate, make_env, episodes, seed, *bar, action_noise, stop_early)
+
+    simulate.__doc__ = f"One greedy episode of the {name} (see course_lib.lessons.common.simulate_legged)."
+    evaluate.__doc__ = f"The {name}'s bar, {bar} (see course_lib.lessons.common.evaluate_walking)."
+    return simulate, evaluate

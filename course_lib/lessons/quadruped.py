@@ -11,17 +11,13 @@ import numpy as np
 from ..envs.legged import ADDED_REWARD_TERMS
 from ..envs.quadruped import JOINTS, LEGS, QuadrupedWalkEnv, stand_pd_action
 from .common import (
-    BAR_ACTION_NOISE,
     comparison_table,
-    evaluate_walking,
     fix_random_streams,
     legged_trajectory,
+    lesson_helpers,
     restore_random_streams,
-    simulate_legged,
+    walking_functions,
 )
-from .common import push_test as _push_test
-from .common import reward_comparison as _reward_comparison
-from .common import show_3d as _show_3d
 
 __all__ = [
     "plot_run",
@@ -79,42 +75,12 @@ def make_env(**kwargs) -> gym.Env:
     return gym.make(ENV_ID, **kwargs)
 
 
-def simulate(
-    agent, env: gym.Env | None = None, seed: int | None = 0, record_qpos: bool = False, action_noise: float = 0.0
-) -> dict:
-    """One greedy episode. Arrays over steps: ``t``, ``obs``, ``action``, ``reward``, the reward
-    terms (:data:`REWARD_TERMS`), ``torso_position``, ``torso_rpy``; and ``return`` (the env's
-    reward, the course's), ``original_return`` (the original's terms only), ``steps``, ``fell``
-    (terminated early), ``termination_reason``, ``travel`` (forward distance, m) and, if asked,
-    ``qpos``. Rows of ``t``, ``obs``, ``torso_*`` and ``qpos`` are states (the reset's first);
-    those of ``action``, ``reward`` and the terms are steps. ``action_noise``: a relative
-    perturbation of the actions (see :func:`~course_lib.lessons.common.simulate_legged`)."""
-    return simulate_legged(
-        agent, env or make_env(), seed, record_qpos, REWARD_TERMS, len(ACTION_NAMES), ORIGINAL_REWARD_TERMS, action_noise
-    )
-
-
-def evaluate(
-    agent, episodes: int = BAR_EPISODES, seed: int = 0, action_noise: float = BAR_ACTION_NOISE, stop_early: bool = False
-) -> dict:
-    """The lesson's bar over ``episodes`` random resets (seeds ``seed, seed + 1, ...``), counted
-    with the original's reward terms: at most ``BAR_MAX_FALLS`` falls, mean return >=
-    ``BAR_MEAN_RETURN`` and best >= ``BAR_BEST_RETURN``, every episode that runs to the time limit
-    walks ``BAR_TRAVEL`` m forward; and the same again with a relative action noise of
-    ``action_noise`` (``report["noisy"]``). ``stop_early``: give up at the first fall too many."""
-    return evaluate_walking(
-        agent,
-        simulate,
-        make_env,
-        episodes,
-        seed,
-        BAR_MEAN_RETURN,
-        BAR_BEST_RETURN,
-        BAR_TRAVEL,
-        BAR_MAX_FALLS,
-        action_noise,
-        stop_early,
-    )
+#: ``simulate(agent, env=None, seed=0, record_qpos=False, action_noise=0.0)`` and
+#: ``evaluate(agent, episodes=BAR_EPISODES, seed=0, action_noise=1e-6, stop_early=False)``
+simulate, evaluate = walking_functions(
+    "quadruped", make_env, REWARD_TERMS, ORIGINAL_REWARD_TERMS, len(ACTION_NAMES),
+    (BAR_MEAN_RETURN, BAR_BEST_RETURN, BAR_TRAVEL, BAR_MAX_FALLS), BAR_EPISODES,
+)  # fmt: skip
 
 
 # ----------------------------------------------------------------------------------------------
@@ -248,28 +214,11 @@ def noise_sample(noise, steps: int = QuadrupedWalkEnv.MAX_STEPS, seed: int = 0) 
         np.random.set_state(state)
 
 
-def push_test(agent, forces, episodes: int = 3, seed: int = 0, at: float = 3.0, duration: float = 0.1) -> dict:
-    """Push the walking robot sideways with each of ``forces`` (N) for ``duration`` s from ``at``
-    s and count the episodes that keep walking (see :func:`~course_lib.lessons.common.push_test`)."""
-    return _push_test(agent, make_env, forces, episodes=episodes, seed=seed, at=at, duration=duration)
-
-
-def show_3d(model, trajectory, html_path=None, live: bool = False, height: int = 420):
-    """Replay ``trajectory`` in a meshcat scene framed on the robot as this lesson's record says
-    (:attr:`~course_lib.lessons.Lesson.view`); see :func:`~course_lib.lessons.common.show_3d`."""
-    from . import get_lesson
-
-    return _show_3d(model, trajectory, html_path=html_path, live=live, height=height, camera=get_lesson("quadruped").view)
-
-
-def reward_comparison(agents: dict, episodes: int = 10, seed: int = 0, gamma: float = 0.99) -> dict:
-    """Each agent of ``{label: agent}`` scored under the original's reward and the course's, on
-    the same resets (see :func:`~course_lib.lessons.common.reward_comparison`)."""
-    return _reward_comparison(agents, simulate, make_env, episodes=episodes, seed=seed, gamma=gamma)
-
-
 def plot_run(run: dict):
     """The lesson's figure of one :func:`simulate` episode: the gait (height, pitch, speed, torques)."""
     from ..viz.plots import plot_gait
 
     return plot_gait(run)
+
+
+show_3d, push_test, reward_comparison = lesson_helpers("quadruped", make_env, simulate)
