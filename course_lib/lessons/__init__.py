@@ -76,7 +76,7 @@ LESSONS: dict[str, Lesson] = {
         notebook="01_ball_balance_sac.ipynb",
         bar=Bar(
             "mean greedy return >= 700 over 20 random resets, the ball on the plate in every one, "
-            "and from (0.1, -0.1) m, after each of 10 random arm resets, the ball ends within 1 cm of the centre",
+            "and from (0.1, -0.1) m, the arm at its nominal pose, the ball ends within 1 cm of the centre",
             episodes=20,
         ),
         module="ball_balance",

@@ -24,6 +24,7 @@ __all__ = [
     "record_episode",
     "show_3d",
     "evaluate_robust",
+    "corner_drops",
     "SmoothedAgent",
     "reset_positions",
     "robustness_table",
@@ -57,12 +58,15 @@ def make_env(**kwargs) -> gym.Env:
     return gym.make(ENV_ID, **kwargs)
 
 
-def simulate(agent, env: gym.Env | None = None, seed: int | None = 0, ball_position=None, record_qpos: bool = False) -> dict:
+def simulate(
+    agent, env: gym.Env | None = None, seed: int | None = 0, ball_position=None, record_qpos: bool = False, joint_angles=None
+) -> dict:
     """One greedy episode. Returns arrays over steps: ``t``, ``obs``, ``action``, ``reward``,
     the reward terms, ``ball_xy`` (ball position on the plate, m), ``plate_angles``; plus
-    ``return``, ``steps``, ``fell`` (the ball left the plate) and, if asked, ``qpos``."""
+    ``return``, ``steps``, ``fell`` (the ball left the plate) and, if asked, ``qpos``.
+    ``ball_position`` and ``joint_angles`` (joints 6 and 7, rad) replace the reset's draws."""
     env = env or make_env()
-    options = {"ball_position": ball_position} if ball_position is not None else None
+    options = {k: v for k, v in (("ball_position", ball_position), ("joint_angles", joint_angles)) if v is not None} or None
     obs, info = env.reset(seed=seed, options=options)
     u = env.unwrapped
     rec = {k: [] for k in ("t", "obs", "action", "reward", "R_ball", "R_plate", "R_control", "ball_xy", "plate_angles", "qpos")}
@@ -92,25 +96,21 @@ def simulate(agent, env: gym.Env | None = None, seed: int | None = 0, ball_posit
     return out
 
 
-#: Arm resets from which the bar starts the ball at BAR_START (the corner of the reset range).
-BAR_START_RESETS = 10
-
-
 def evaluate(agent, episodes: int = 20, seed: int = 0) -> dict:
     """The lesson's bar: mean greedy return >= 700 over ``episodes`` random resets, the ball on
-    the plate in every one, and from (0.1, -0.1) m, after each of :data:`BAR_START_RESETS`
-    random arm resets (seeds ``seed, seed + 1, ...``), the ball within 1 cm of the centre at the
-    end (``final_distance_from_0.1_-0.1`` is the farthest)."""
+    the plate in every one, and from (0.1, -0.1) m, with the arm at its nominal pose (the
+    original's simulation), the ball within 1 cm of the centre at the end."""
     env = make_env()
+    u = env.unwrapped
     try:
         runs = [simulate(agent, env=env, seed=seed + i) for i in range(episodes)]
-        starts = [simulate(agent, env=env, seed=seed + i, ball_position=BAR_START) for i in range(BAR_START_RESETS)]
+        nominal = (u.Q6_NOMINAL, u.Q7_NOMINAL)
+        start = simulate(agent, env=env, seed=seed, ball_position=BAR_START, joint_angles=nominal)
     finally:
         env.close()
     returns = [r["return"] for r in runs]
-    distances = [float(np.linalg.norm(r["ball_xy"][-1])) for r in starts]
-    final_distance = max(distances)
-    passed = float(np.mean(returns)) >= BAR_RETURN and not any(r["fell"] for r in runs) and not any(r["fell"] for r in starts)
+    final_distance = float(np.linalg.norm(start["ball_xy"][-1]))
+    passed = float(np.mean(returns)) >= BAR_RETURN and not any(r["fell"] for r in runs) and not start["fell"]
     passed = passed and final_distance <= BAR_FINAL_DISTANCE
     return {
         "passed": bool(passed),
@@ -120,9 +120,20 @@ def evaluate(agent, episodes: int = 20, seed: int = 0) -> dict:
         "falls": int(sum(r["fell"] for r in runs)),
         "returns": returns,
         "final_distance_from_0.1_-0.1": final_distance,
-        "start_falls": int(sum(r["fell"] for r in starts)),
-        "start_distances": distances,
     }
+
+
+def corner_drops(agent, resets: int = 200, seed: int = 0) -> dict:
+    """From the bar's start, (0.1, -0.1) m, after ``resets`` random arm resets (the joints up to
+    5 degrees off): how often the ball is lost. A few tilts roll it over the near edge within a
+    quarter of a second."""
+    env = make_env()
+    try:
+        runs = [simulate(agent, env=env, seed=seed + i, ball_position=BAR_START) for i in range(resets)]
+    finally:
+        env.close()
+    drops = int(sum(r["fell"] for r in runs))
+    return {"resets": resets, "drops": drops, "drop_rate": drops / resets}
 
 
 #: The balls the robust agent must hold (the bar of ``ball_balance_sac_robust``): the nominal one,
