@@ -102,6 +102,7 @@ LESSONS: dict[str, Lesson] = {
         evaluator="evaluate_robust",
         view=_BALL_VIEW,
         plots=_BALL_PLOTS,
+        published=False,  # no agent passes this bar on the tests' resets yet (the heavy ball is dropped)
     ),
     "quadruped": Lesson(
         name="quadruped",
