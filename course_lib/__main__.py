@@ -106,9 +106,10 @@ def cmd_train(args) -> int:
 
     lesson = _lesson(args.lesson)
     config = load_config(lesson.algorithm, lesson.env_id)
+    walking = lesson.name in ("quadruped", "biped")  # the legged lessons: the course's reward terms, the walking bar
     env_kwargs = {}
     if args.original_reward:
-        if lesson.name not in ("quadruped", "biped"):
+        if not walking:
             raise SystemExit(f"error: --original-reward is for the legged lessons; {lesson.name!r} has the original's reward.")
         env_kwargs = {"fall_penalty": 0.0, "roll_weight": 0.0, "extra_alive_bonus": 0.0}
     if args.init_from:  # a warm start's own agent options (slower learning rates, say) replace the config's
@@ -134,7 +135,7 @@ def cmd_train(args) -> int:
     t0 = time.perf_counter()
 
     def bar_report(model, early: bool = False) -> dict:  # the bar on the CLI's own resets (seed 0); the tests draw others
-        kwargs = {"stop_early": True} if early and lesson.name in ("quadruped", "biped") else {}
+        kwargs = {"stop_early": True} if early and walking else {}
         report = lesson.evaluate(model, seed=0, **kwargs)
         if report["passed"] and args.confirm:  # and again on fresh resets, against a lucky ten
             confirm = lesson.evaluate(model, episodes=args.confirm, seed=CONFIRM_SEED, **kwargs)

@@ -85,7 +85,7 @@ def simulate_legged(
             rec["qpos"].append(u.data.qpos.copy())
     out = {k: np.asarray(v, dtype=float) for k, v in rec.items() if k != "qpos" or record_qpos}
     out["action"] = out["action"].reshape(-1, action_dim)
-    original = [t for t in (original_terms or reward_terms)]
+    original = original_terms or reward_terms
     out["original_rewards"] = np.sum([out[t] for t in original], axis=0) if rec["reward"] else np.zeros(0)
     out.update(
         {
@@ -232,17 +232,20 @@ def evaluate_walking(
     ``passed`` holds when both pass. ``stop_early``: stop at the first fall past ``max_falls``
     (the report then counts the episodes run; for checks during training)."""
     env = make_env()
-    try:
-        runs = []
+
+    def one_pass(noise: float) -> dict:
+        runs, falls = [], 0
         for i in range(episodes):
-            runs.append(simulate(agent, env=env, seed=seed + i))
-            if stop_early and sum(r["fell"] for r in runs) > max_falls:
+            runs.append(simulate(agent, env=env, seed=seed + i, action_noise=noise))
+            falls += runs[-1]["fell"]
+            if stop_early and falls > max_falls:
                 break
-        report = walking_report(runs, mean_return, best_return, travel, max_falls)
-        report["seed"] = seed
+        return walking_report(runs, mean_return, best_return, travel, max_falls)
+
+    try:
+        report = {**one_pass(0.0), "seed": seed}
         if action_noise and not (stop_early and not report["passed"]):
-            noisy = [simulate(agent, env=env, seed=seed + i, action_noise=action_noise) for i in range(episodes)]
-            report["noisy"] = {"action_noise": action_noise, **walking_report(noisy, mean_return, best_return, travel, max_falls)}
+            report["noisy"] = {"action_noise": action_noise, **one_pass(action_noise)}
             report["passed"] = report["passed"] and report["noisy"]["passed"]
     finally:
         env.close()
