@@ -196,7 +196,7 @@ def run_env(env: gym.Env, actions: Sequence[np.ndarray]) -> list[bool]:
 
 def environment_rates(lesson: Lesson, budget: Budget) -> EnvResult:
     """Steps per second of the lesson's env and of its raw simulation, same actions and resets."""
-    env = lesson.helpers.make_env()
+    env = lesson.make_env()
     actions = random_actions(env, budget.env_steps)
     run_env(env, actions[: budget.env_warmup])  # warm-up
     resets: list[bool] = []
@@ -261,7 +261,7 @@ def stock_net_arch(config: dict) -> dict[str, list[int]]:
 
 def course_agent(lesson: Lesson, budget: Budget):
     """The course's agent for the lesson, as the CLI builds it (with the budget's learning_starts)."""
-    return build_agent(lesson.algorithm, lesson.helpers.make_env(), seed=SEED, learning_starts=budget.learning_starts)
+    return build_agent(lesson.algorithm, lesson.make_env(), seed=SEED, learning_starts=budget.learning_starts)
 
 
 def stock_settings(lesson: Lesson, budget: Budget) -> dict:
@@ -283,7 +283,7 @@ def stock_model(lesson: Lesson, settings: dict):
     """Stock SB3: the same algorithm class with ``"MlpPolicy"`` and the shared settings."""
     return ALGORITHMS[lesson.algorithm](
         "MlpPolicy",
-        lesson.helpers.make_env(),
+        lesson.make_env(),
         policy_kwargs={"net_arch": stock_net_arch(load_config(lesson.algorithm, lesson.env_id))},
         seed=SEED,
         device="cpu",

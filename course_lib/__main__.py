@@ -80,11 +80,11 @@ def cmd_list(args) -> int:
 def cmd_simulate(args) -> int:
     lesson = _lesson(args.lesson)
     agent = _load_agent(lesson, args.agent)
-    run = lesson.helpers.simulate(agent, seed=args.seed)
+    run = lesson.simulate(agent, seed=args.seed)
     summary = {k: v for k, v in run.items() if isinstance(v, (int, float, bool, dict))}  # scalars and metrics
     print(json.dumps(summary, indent=2, default=float))
     if args.plot:
-        fig = lesson.helpers.plot_run(run)
+        fig = lesson.plot_run(run)
         fig.savefig(args.plot, dpi=120, bbox_inches="tight")
         print(f"saved {args.plot}")
     return 0
@@ -106,12 +106,11 @@ def cmd_train(args) -> int:
 
     lesson = _lesson(args.lesson)
     config = load_config(lesson.algorithm, lesson.env_id)
-    walking = lesson.name in ("quadruped", "biped")  # the legged lessons: the course's reward terms, the walking bar
     env_kwargs = {}
     if args.original_reward:
-        if not walking:
+        if lesson.original_reward is None:
             raise SystemExit(f"error: --original-reward is for the legged lessons; {lesson.name!r} has the original's reward.")
-        env_kwargs = {"fall_penalty": 0.0, "roll_weight": 0.0, "extra_alive_bonus": 0.0}
+        env_kwargs = dict(lesson.original_reward)
     if args.init_from:  # a warm start's own agent options (slower learning rates, say) replace the config's
         config["agent"] = {**config.get("agent", {}), **config.get("warm_start", {}).get("agent", {})}
     env = lesson.make_env(**env_kwargs)
@@ -126,7 +125,7 @@ def cmd_train(args) -> int:
             raise SystemExit(f"error: --init-from {init}: not an agent of this lesson's networks ({exc}).") from None
         config["es"] = {**config.get("es", {}), **config.get("warm_start_es", {})}
     run_dir = pathlib.Path(args.run_dir or f"runs/{lesson.pretrained}_seed{args.seed}")
-    if args.workers is not None and lesson.algorithm != "es_td3":
+    if args.workers is not None and lesson.training_kind != "es":
         raise SystemExit(f"error: --workers is for the ES-TD3 lessons; {lesson.name!r} trains one agent on one env.")
     if args.confirm and not args.until_bar:
         raise SystemExit("error: --confirm N adds resets to --until-bar's check; give --until-bar as well.")
@@ -135,10 +134,9 @@ def cmd_train(args) -> int:
     t0 = time.perf_counter()
 
     def bar_report(model, early: bool = False) -> dict:  # the bar on the CLI's own resets (seed 0); the tests draw others
-        kwargs = {"stop_early": True} if early and walking else {}
-        report = lesson.evaluate(model, seed=0, **kwargs)
+        report = lesson.evaluate(model, seed=0, stop_early=early)
         if report["passed"] and args.confirm:  # and again on fresh resets, against a lucky ten
-            confirm = lesson.evaluate(model, episodes=args.confirm, seed=CONFIRM_SEED, **kwargs)
+            confirm = lesson.evaluate(model, episodes=args.confirm, seed=CONFIRM_SEED, stop_early=early)
             report = {**report, "passed": confirm["passed"], "confirmation": confirm}
         return report
 
@@ -158,7 +156,7 @@ def cmd_train(args) -> int:
             print(f"stop criterion met at {model.num_timesteps} steps; bar: {json.dumps(brief, default=float)}", flush=True)
             return report["passed"], report
 
-    if lesson.algorithm == "es_td3":  # the evolution-strategy loop over a population of TD3 actors
+    if lesson.training_kind == "es":  # the evolution-strategy loop over a population of TD3 actors
         es = {**config["es"], "seed": args.seed, "progress_bar": not args.no_progress, "verbose": 1 if args.no_progress else 0}
         if args.max_episodes:
             es["max_generations"] = args.max_episodes
@@ -258,17 +256,17 @@ def cmd_baseline(args) -> int:
     from .training import train
 
     lesson = _lesson(args.lesson)
-    helpers = lesson.helpers
-    if not hasattr(helpers, "td3_config"):
+    if lesson.baseline is None:
         raise SystemExit(f"error: lesson {lesson.name!r} has no plain-TD3 baseline (only the ES-TD3 lessons do).")
     if args.steps < 1:
         raise SystemExit("error: --steps must be a positive number of environment steps.")
-    env = helpers.make_env()
-    agent = build_agent("td3", env, config=helpers.td3_config(), seed=args.seed)
+    config, options = lesson.baseline(args.steps)
+    env = lesson.make_env()
+    agent = build_agent("td3", env, config=config, seed=args.seed)
     run_dir = pathlib.Path(args.run_dir or f"runs/{lesson.name}_td3_baseline_seed{args.seed}")
     result = train(
         agent,
-        options=helpers.td3_options(args.steps),
+        options=options,
         checkpoint_dir=run_dir,
         resume=args.resume,
         progress_bar=not args.no_progress,

@@ -38,7 +38,7 @@ class ZeroPolicy:
 
 @pytest.fixture(scope="module")
 def env():
-    e = gym.make(bb.ENV_ID)
+    e = gym.make(bb.BALL_BALANCE.env_id)
     yield e
     e.close()
 
@@ -100,7 +100,7 @@ def test_ball_path_is_the_ball_in_the_world(env, recorded):
 def test_record_episode_with_an_untrained_sac_agent():
     from course_lib.agents import build_agent
 
-    e = gym.make(bb.ENV_ID)
+    e = gym.make(bb.BALL_BALANCE.env_id)
     agent = build_agent("sac", e, seed=0)
     run, traj = bb.record_episode(agent, env=e, seed=1, ball_position=START)
     assert len(traj) == run["steps"] + 1 == len(run["qpos"])

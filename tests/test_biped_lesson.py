@@ -68,13 +68,14 @@ def test_evaluate_fails_the_stander_for_travel_only():
     assert expected <= set(report)
     assert report["passed"] is False and report["episodes"] == 2 and len(report["returns"]) == 2
     assert report["falls"] == 0 and report["termination_reasons"] == [None, None]
-    assert abs(report["min_travel_m"]) < 0.05 < biped.BAR_TRAVEL and report["mean_return"] < biped.BAR_MEAN_RETURN
+    bar = biped.BIPED.bar
+    assert abs(report["min_travel_m"]) < 0.05 < bar["travel"] and report["mean_return"] < bar["mean_return"]
 
 
 def test_es_options_for_the_run_and_the_td3_baseline():
     from course_lib.agents import load_config
 
-    options = ESTrainingOptions.from_dict(load_config("es_td3", biped.ENV_ID)["es"])
+    options = ESTrainingOptions.from_dict(load_config("es_td3", biped.BIPED.env_id)["es"])
     assert biped.es_options_for_run(options, short=False) is options
     short = biped.es_options_for_run(options, short=True)
     assert (short.population_size, short.max_generations, short.train_epochs) == (4, 2, 1)

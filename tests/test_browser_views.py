@@ -57,9 +57,11 @@ def _screenshot(page) -> np.ndarray:
 
 def _short_episode(name: str):
     """A few seconds of the lesson's robot under a simple controller, as a viewer trajectory."""
+    from course_lib.lessons import ball_balance, biped, quadruped
+
     lesson = LESSONS[name]
-    helpers = lesson.helpers
-    env = helpers.make_env()
+    helpers = {"ball_balance": ball_balance, "quadruped": quadruped, "biped": biped}[name]
+    env = lesson.make_env()
     if name == "ball_balance":
         agent = course_lib.load_pretrained(lesson.pretrained)
     elif name == "quadruped":

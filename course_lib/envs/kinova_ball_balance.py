@@ -152,6 +152,15 @@ class KinovaBallBalanceEnv(MujocoLessonEnv):
         self.nominal_radius, self.nominal_mass = float(ball_radius), float(ball_mass)
         self.randomize_ball, self.ball_randomization = bool(randomize_ball), float(ball_randomization)
         self.ball_mass_range, self.ball_radius_range = ranges["ball_mass_range"], ranges["ball_radius_range"]
+        self._ball_dofs = slice(self._ball_qvel, self._ball_qvel + 6)
+        b = self._ball
+        compiled_mass, compiled_radius = float(m.body_mass[b]), float(m.geom_size[self._ball_geom][0])
+        self._compiled_ball = (
+            compiled_mass,
+            hollow_sphere_inertia(compiled_radius, compiled_mass),
+            m.body_invweight0[b].copy(),
+            m.dof_invweight0[self._ball_dofs].copy(),
+        )
         self._set_ball(self.nominal_radius, self.nominal_mass)
         self._key = name(mujoco.mjtObj.mjOBJ_KEY, NOMINAL_KEY)
         self._nominal_plate_rot = self._plate_rotation_at(self.Q6_NOMINAL, self.Q7_NOMINAL)
@@ -180,11 +189,23 @@ class KinovaBallBalanceEnv(MujocoLessonEnv):
 
     # ------------------------------------------------------------------ model accessors
     def _set_ball(self, radius: float, mass: float) -> None:
-        m = self.model
-        m.geom_size[self._ball_geom][0] = radius
-        m.geom_rbound[self._ball_geom] = radius
-        m.body_mass[self._ball] = mass
-        m.body_inertia[self._ball] = hollow_sphere_inertia(radius, mass)
+        m, b, g = self.model, self._ball, self._ball_geom
+        inertia = hollow_sphere_inertia(radius, mass)
+        m.geom_size[g][0] = radius
+        m.geom_rbound[g] = radius
+        m.geom_aabb[g][3:] = radius  # the collision bounding box's half-sizes
+        m.body_mass[b] = mass
+        m.body_inertia[b] = inertia
+        # MuJoCo sizes each contact's softness by the bodies' inverse weights, computed once at
+        # compile time (mj_setConst). Left at the compiled ball's, another ball's contact would be
+        # solved as if it had the compiled mass (too stiff for a heavier ball, which can then be
+        # kicked off the plate). For a free body they are 1/mass and 1/inertia, so the compiled
+        # ball's are scaled here (mj_setConst would also recompute the arm's, changing them by
+        # float rounding; scaling keeps the nominal ball's bit-exact).
+        mass0, inertia0, body_w0, dof_w0 = self._compiled_ball
+        scale = (mass0 / mass, inertia0 / inertia)
+        m.body_invweight0[b] = body_w0 * scale
+        m.dof_invweight0[self._ball_dofs] = dof_w0 * np.repeat(scale, 3)
         self.ball_radius, self.ball_mass = radius, mass
 
     def _reset_to_key(self):

@@ -1,4 +1,4 @@
-"""Lesson 1 helpers: greedy rollouts of the ball-balancing arm and its success bar."""
+"""Lesson 1: greedy rollouts of the ball-balancing arm, its two records and their bars."""
 
 from __future__ import annotations
 
@@ -7,12 +7,13 @@ import numpy as np
 
 from ..envs.kinova_ball_balance import BallParameters
 from .common import episode_series, fix_random_streams, lesson_helpers, restore_random_streams
+from .record import Bar, Lesson
 
 __all__ = [
     "plot_run",
-    "ENV_ID",
-    "BAR_RETURN",
-    "BAR_START",
+    "BALL_BALANCE",
+    "BALL_BALANCE_ROBUST",
+    "LESSON_RECORDS",
     "OBSERVATION_NAMES",
     "ACTION_NAMES",
     "REWARD_TERMS",
@@ -34,11 +35,6 @@ __all__ = [
     "restore_random_streams",
 ]
 
-ENV_ID = "course_lib/KinovaBallBalance-v0"
-BAR_RETURN = 700.0  # mean greedy return over the bar's episodes
-BAR_START = (0.1, -0.1)  # the original's user-specified start of the ball (m)
-BAR_FINAL_DISTANCE = 0.01  # m: where the ball must end up from BAR_START
-
 #: One name per entry of the 22-element observation (the table of ``KinovaBallBalanceEnv``).
 OBSERVATION_NAMES = (
     "sin_q6", "cos_q6", "sin_q7", "cos_q7",
@@ -55,7 +51,8 @@ REWARD_TERMS = ("R_ball", "R_plate", "R_control")
 
 
 def make_env(**kwargs) -> gym.Env:
-    return gym.make(ENV_ID, **kwargs)
+    """The lesson's env, ``gym.make(BALL_BALANCE.env_id, **kwargs)`` (the nominal ball unless told)."""
+    return gym.make(BALL_BALANCE.env_id, **kwargs)
 
 
 def simulate(
@@ -96,25 +93,32 @@ def simulate(
     return out
 
 
-def evaluate(agent, episodes: int = 20, seed: int = 0) -> dict:
-    """The lesson's bar: mean greedy return >= 700 over ``episodes`` random resets, the ball on
-    the plate in every one, and from (0.1, -0.1) m, with the arm at its nominal pose (the
-    original's simulation), the ball within 1 cm of the centre at the end."""
+def evaluate(agent, episodes: int | None = None, seed: int = 0, stop_early: bool = False) -> dict:
+    """The bar of :data:`BALL_BALANCE`: a mean greedy return of at least ``mean_return`` over
+    ``episodes`` random resets (the bar's unless given), the ball on the plate in every one, and
+    from ``start`` (m), with the arm at its nominal pose (the original's simulation), the ball
+    within ``final_distance`` (m) of the centre at the end. ``stop_early``: stop at the first drop."""
+    bar = BALL_BALANCE.bar
+    episodes = bar.episodes if episodes is None else episodes
     env = make_env()
     u = env.unwrapped
     try:
-        runs = [simulate(agent, env=env, seed=seed + i) for i in range(episodes)]
+        runs = []
+        for i in range(episodes):
+            runs.append(simulate(agent, env=env, seed=seed + i))
+            if stop_early and runs[-1]["fell"]:
+                break
         nominal = (u.Q6_NOMINAL, u.Q7_NOMINAL)
-        start = simulate(agent, env=env, seed=seed, ball_position=BAR_START, joint_angles=nominal)
+        start = simulate(agent, env=env, seed=seed, ball_position=bar["start"], joint_angles=nominal)
     finally:
         env.close()
     returns = [r["return"] for r in runs]
     final_distance = float(np.linalg.norm(start["ball_xy"][-1]))
-    passed = float(np.mean(returns)) >= BAR_RETURN and not any(r["fell"] for r in runs) and not start["fell"]
-    passed = passed and final_distance <= BAR_FINAL_DISTANCE
+    passed = float(np.mean(returns)) >= bar["mean_return"] and not any(r["fell"] for r in runs) and not start["fell"]
+    passed = passed and final_distance <= bar["final_distance"]
     return {
         "passed": bool(passed),
-        "episodes": episodes,
+        "episodes": len(runs),
         "mean_return": float(np.mean(returns)),
         "min_return": float(np.min(returns)),
         "falls": int(sum(r["fell"] for r in runs)),
@@ -129,15 +133,15 @@ def corner_drops(agent, resets: int = 200, seed: int = 0) -> dict:
     quarter of a second."""
     env = make_env()
     try:
-        runs = [simulate(agent, env=env, seed=seed + i, ball_position=BAR_START) for i in range(resets)]
+        runs = [simulate(agent, env=env, seed=seed + i, ball_position=BALL_BALANCE.bar["start"]) for i in range(resets)]
     finally:
         env.close()
     drops = int(sum(r["fell"] for r in runs))
     return {"resets": resets, "drops": drops, "drop_rate": drops / resets}
 
 
-#: The balls the robust agent must hold (the bar of ``ball_balance_sac_robust``): the nominal one,
-#: half and twice its mass, and radii of 15 and 25 mm.
+#: The balls of :data:`BALL_BALANCE_ROBUST`'s bar (its ``balls``), as env keywords: the nominal
+#: one, half and twice its mass, and radii of 15 and 25 mm.
 ROBUST_BALLS = {
     "nominal": {},
     "half the mass": {"ball_mass": 0.5 * BallParameters.mass},
@@ -147,19 +151,22 @@ ROBUST_BALLS = {
 }
 
 
-def evaluate_robust(agent, episodes: int = 10, seed: int = 0) -> dict:
-    """The robust agent's bar: for each ball of :data:`ROBUST_BALLS`, a mean greedy return >= 700
-    over ``episodes`` random resets and the ball on the plate in every one."""
+def evaluate_robust(agent, episodes: int | None = None, seed: int = 0, stop_early: bool = False) -> dict:
+    """The bar of :data:`BALL_BALANCE_ROBUST`: for each of its balls (:data:`ROBUST_BALLS`), a mean
+    greedy return of at least ``mean_return`` over ``episodes`` random resets (the bar's unless
+    given) and the ball on the plate in every one. ``stop_early``: stop at the first ball that fails."""
+    bar = BALL_BALANCE_ROBUST.bar
+    episodes = bar.episodes if episodes is None else episodes
     per_ball, passed = {}, True
-    for label, kwargs in ROBUST_BALLS.items():
-        env = make_env(**kwargs)
+    for label in bar["balls"]:
+        env = make_env(**ROBUST_BALLS[label])
         try:
             runs = [simulate(agent, env=env, seed=seed + i) for i in range(episodes)]
         finally:
             env.close()
         returns = [r["return"] for r in runs]
         falls = int(sum(r["fell"] for r in runs))
-        ok = float(np.mean(returns)) >= BAR_RETURN and falls == 0
+        ok = float(np.mean(returns)) >= bar["mean_return"] and falls == 0
         passed = passed and ok
         per_ball[label] = {
             "passed": ok,
@@ -167,9 +174,11 @@ def evaluate_robust(agent, episodes: int = 10, seed: int = 0) -> dict:
             "min_return": float(np.min(returns)),
             "falls": falls,
         }
+        if stop_early and not ok:
+            break
     return {
         "passed": bool(passed),
-        "episodes": episodes * len(ROBUST_BALLS),
+        "episodes": episodes * len(per_ball),
         "balls": per_ball,
         "mean_return": float(np.mean([b["mean_return"] for b in per_ball.values()])),
         "falls": int(sum(b["falls"] for b in per_ball.values())),
@@ -324,4 +333,58 @@ def plot_run(run: dict):
     return plot_ball_path(run, KinovaBallBalanceEnv.PLATE_HALF_SIZE)
 
 
-show_3d, _, _ = lesson_helpers("ball_balance", make_env)
+show_3d, _, _ = lesson_helpers(lambda: BALL_BALANCE, make_env)
+
+#: Lesson 1's 3-D view (the plate and the arm, from above) and recording plots, for both its agents.
+_BALL_VIEW = {"target_body": "plate", "distance": 1.1, "direction": (0.6, -1.0, 0.8)}
+_BALL_PLOTS = {"ball on the plate (m)": ["obs/ball_x", "obs/ball_y"], "torques (normalised)": ["action/tau6", "action/tau7"]}
+_BALL_LESSON = {
+    "env_id": "course_lib/KinovaBallBalance-v0",
+    "algorithm": "sac",
+    "notebook": "01_ball_balance_sac.ipynb",
+    "simulate": simulate,
+    "plot_run": plot_run,
+    "observation_names": OBSERVATION_NAMES,
+    "action_names": ACTION_NAMES,
+    "reward_terms": REWARD_TERMS,
+    "view": _BALL_VIEW,
+    "plots": _BALL_PLOTS,
+}
+
+#: Lesson 1's record: the nominal ping-pong ball.
+BALL_BALANCE = Lesson(
+    name="ball_balance",
+    title="Kinova Gen3 ball balance",
+    pretrained="ball_balance_sac",
+    bar=Bar(
+        "mean greedy return >= {mean_return} over {episodes} random resets, the ball on the plate in every one, "
+        "and from {start} m, the arm at its nominal pose, the ball ends within {final_distance} m of the centre",
+        episodes=20,
+        thresholds={
+            "mean_return": 700.0,
+            "start": (0.1, -0.1),  # the original's user-specified start of the ball (m)
+            "final_distance": 0.01,  # m from the centre at the end, from that start
+        },
+    ),
+    check=evaluate,
+    training_minutes=(2.5, 5),
+    **_BALL_LESSON,
+)
+#: Lesson 1's second record: any ball, a new one at every reset.
+BALL_BALANCE_ROBUST = Lesson(
+    name="ball_balance_robust",
+    title="Kinova Gen3 ball balance, any ball",
+    pretrained="ball_balance_sac_robust",
+    bar=Bar(
+        "mean greedy return >= {mean_return} and the ball on the plate in every one of {episodes} random resets, "
+        "for each of these balls: {balls}",
+        episodes=10,
+        thresholds={"mean_return": 700.0, "balls": tuple(ROBUST_BALLS)},
+    ),
+    check=evaluate_robust,
+    training_minutes=(7, 14),
+    env_kwargs={"randomize_ball": True, "ball_mass_range": (0.5, 2.0), "ball_radius_range": (0.75, 1.25)},
+    published=False,  # no agent passes this bar on the tests' resets yet (the heavy ball is dropped)
+    **_BALL_LESSON,
+)
+LESSON_RECORDS = (BALL_BALANCE, BALL_BALANCE_ROBUST)

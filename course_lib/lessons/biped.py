@@ -1,4 +1,4 @@
-"""Lesson 3 helpers: greedy rollouts of the walking biped, its success bar and the ES-vs-TD3 runs."""
+"""Lesson 3: greedy rollouts of the walking biped, its record and bar, and the ES-vs-TD3 runs."""
 
 from __future__ import annotations
 
@@ -12,6 +12,8 @@ import numpy as np
 from ..envs.biped import JOINTS, BipedWalkEnv, leg_angles, stand_pd_action
 from ..envs.legged import ADDED_REWARD_TERMS
 from .common import (
+    BAR_ACTION_NOISE,
+    ORIGINAL_REWARD_KWARGS,
     comparison_table,
     fix_random_streams,
     legged_trajectory,
@@ -19,17 +21,15 @@ from .common import (
     restore_random_streams,
     walking_functions,
 )
+from .record import WALKING_BAR, Bar, Lesson
 
 __all__ = [
     "plot_run",
     "comparison_table",
     "reward_comparison",
     "push_test",
-    "ENV_ID",
-    "PRETRAINED",
-    "BAR_MEAN_RETURN",
-    "BAR_BEST_RETURN",
-    "BAR_TRAVEL",
+    "BIPED",
+    "LESSON_RECORDS",
     "OBSERVATION_NAMES",
     "ACTION_NAMES",
     "REWARD_TERMS",
@@ -52,14 +52,6 @@ __all__ = [
     "fix_random_streams",
     "restore_random_streams",
 ]
-
-ENV_ID = "course_lib/BipedWalk-v0"
-PRETRAINED = "biped_es_td3"  # the published agent's name (pretrained/manifest.json)
-BAR_MEAN_RETURN = 192.0  # the original's simulated parallel-trained agent earns 192.8 in one episode
-BAR_BEST_RETURN = 250.0  # the original's stop value (a generation reward of 250)
-BAR_TRAVEL = 1.5  # m forward in 10 s, in every episode: the reward must come from walking
-BAR_EPISODES = 100  # random resets the bar is counted over
-BAR_MAX_FALLS = 2  # falls allowed among them
 
 #: One name per entry of the 29-element observation (the table of ``BipedWalkEnv``), in order.
 OBSERVATION_NAMES = (
@@ -96,15 +88,14 @@ TD3_EXPLORATION = {"type": "ou", "std": 0.1, "mean_attraction": 1.0}
 
 
 def make_env(**kwargs) -> gym.Env:
-    return gym.make(ENV_ID, **kwargs)
+    """The lesson's env, ``gym.make(BIPED.env_id, **kwargs)``."""
+    return gym.make(BIPED.env_id, **kwargs)
 
 
 #: ``simulate(agent, env=None, seed=0, record_qpos=False, action_noise=0.0)`` and
-#: ``evaluate(agent, episodes=BAR_EPISODES, seed=0, action_noise=1e-6, stop_early=False)``
-simulate, evaluate = walking_functions(
-    "biped", make_env, REWARD_TERMS, ORIGINAL_REWARD_TERMS, len(ACTION_NAMES),
-    (BAR_MEAN_RETURN, BAR_BEST_RETURN, BAR_TRAVEL, BAR_MAX_FALLS), BAR_EPISODES,
-)  # fmt: skip
+#: ``evaluate(agent, episodes=None, seed=0, action_noise=None, stop_early=False)`` (the bar of
+#: :data:`BIPED`)
+simulate, evaluate = walking_functions(lambda: BIPED, make_env, REWARD_TERMS, ORIGINAL_REWARD_TERMS, len(ACTION_NAMES))
 
 
 class StandingController:
@@ -184,7 +175,7 @@ def td3_config() -> dict:
     (same networks and TD3 settings) with the original's exploration noise (:data:`TD3_EXPLORATION`)."""
     from ..agents import load_config
 
-    config = load_config("es_td3", ENV_ID)
+    config = load_config(BIPED.algorithm, BIPED.env_id)
     config.pop("es", None)
     config["exploration"] = dict(TD3_EXPLORATION)
     return config
@@ -293,4 +284,48 @@ def plot_run(run: dict):
     return plot_cumulative_reward(run)
 
 
-show_3d, push_test, reward_comparison = lesson_helpers("biped", make_env, simulate)
+def baseline(env_steps: int):
+    """The plain-TD3 baseline of ``python -m course_lib baseline biped``: ``(td3_config(),
+    td3_options(env_steps))``."""
+    return td3_config(), td3_options(env_steps)
+
+
+show_3d, push_test, reward_comparison = lesson_helpers(lambda: BIPED, make_env, simulate)
+
+#: Lesson 3's record.
+BIPED = Lesson(
+    name="biped",
+    title="Biped walking with an evolution strategy",
+    env_id="course_lib/BipedWalk-v0",
+    algorithm="es_td3",  # the ES loop over TD3 actors; the agent is an SB3 TD3
+    pretrained="biped_es_td3",
+    notebook="03_biped_es_td3.ipynb",
+    bar=Bar(
+        WALKING_BAR,
+        episodes=100,
+        thresholds={
+            "max_falls": 2,
+            "mean_return": 192.0,  # the original's simulated parallel-trained agent earns 192.8 in one episode
+            "best_return": 250.0,  # the original's stop value (a generation reward of 250)
+            "travel": 1.5,  # m forward in 10 s, in every full episode: the reward must come from walking
+            "action_noise": BAR_ACTION_NOISE,
+        },
+    ),
+    check=evaluate,
+    simulate=simulate,
+    plot_run=plot_run,
+    observation_names=OBSERVATION_NAMES,
+    action_names=ACTION_NAMES,
+    reward_terms=REWARD_TERMS,
+    training_minutes=(120, 240),
+    training_kind="es",
+    original_reward=ORIGINAL_REWARD_KWARGS,
+    baseline=baseline,
+    plots={
+        "torso height (m)": ["torso/z"],
+        "torso pitch and yaw (rad)": ["torso/pitch", "torso/yaw"],
+        "forward velocity (m/s)": ["reward/forward_velocity"],
+    },
+    track="torso",
+)
+LESSON_RECORDS = (BIPED,)

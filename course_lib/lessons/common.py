@@ -8,6 +8,7 @@ __all__ = [
     "after_step",
     "episode_series",
     "BAR_ACTION_NOISE",
+    "ORIGINAL_REWARD_KWARGS",
     "evaluate_walking",
     "walking_functions",
     "walking_report",
@@ -171,8 +172,10 @@ def show_3d(model, trajectory, html_path=None, live: bool = False, height: int =
     return try_show(scene, height=height, static=not live)
 
 
-#: The relative action noise of the bar's second pass (see :func:`simulate_legged`).
+#: The relative action noise of the walking bar's second pass (see :func:`simulate_legged`).
 BAR_ACTION_NOISE = 1e-6
+#: The legged envs' keywords that set the course's added reward terms to 0: the original's reward.
+ORIGINAL_REWARD_KWARGS = {"fall_penalty": 0.0, "roll_weight": 0.0, "extra_alive_bonus": 0.0}
 
 
 def walking_report(runs: list[dict], mean_return: float, best_return: float, travel: float, max_falls: int) -> dict:
@@ -355,8 +358,10 @@ def comparison_table(scores: dict) -> str:
     return "\n".join(rows)
 
 
-def lesson_helpers(name: str, make_env, simulate=None):
+def lesson_helpers(lesson, make_env, simulate=None):
     """The helpers a lesson module binds to its own env: ``(show_3d, push_test, reward_comparison)``.
+
+    ``lesson`` returns the lesson's record (a function, since the module defines the record last).
 
     * ``show_3d(model, trajectory, html_path=None, live=False, height=420)``: :func:`show_3d`,
       framed as the lesson's record says (:attr:`~course_lib.lessons.Lesson.view`);
@@ -367,9 +372,7 @@ def lesson_helpers(name: str, make_env, simulate=None):
     """
 
     def lesson_show_3d(model, trajectory, html_path=None, live: bool = False, height: int = 420):
-        from . import get_lesson
-
-        return show_3d(model, trajectory, html_path=html_path, live=live, height=height, camera=get_lesson(name).view)
+        return show_3d(model, trajectory, html_path=html_path, live=live, height=height, camera=lesson().view)
 
     def lesson_push_test(agent, forces, episodes: int = 3, seed: int = 0, at: float = 3.0, duration: float = 0.1) -> dict:
         return push_test(agent, make_env, forces, episodes=episodes, seed=seed, at=at, duration=duration)
@@ -379,28 +382,41 @@ def lesson_helpers(name: str, make_env, simulate=None):
 
     for f, base in ((lesson_show_3d, show_3d), (lesson_push_test, push_test), (lesson_reward_comparison, reward_comparison)):
         f.__name__ = f.__qualname__ = base.__name__
-        f.__doc__ = f"{base.__doc__.splitlines()[0]} (lesson {name!r}; see course_lib.lessons.common.{base.__name__})"
+        f.__doc__ = f"{base.__doc__.splitlines()[0]} (the lesson's; see course_lib.lessons.common.{base.__name__})"
     return lesson_show_3d, lesson_push_test, lesson_reward_comparison
 
 
-def walking_functions(name: str, make_env, reward_terms, original_terms, action_dim: int, bar: tuple, episodes: int):
-    """A walking lesson's ``(simulate, evaluate)``, bound to its env and its bar.
+def walking_functions(lesson, make_env, reward_terms, original_terms, action_dim: int):
+    """A walking lesson's ``(simulate, evaluate)``, bound to its env and to the bar of its record
+    (``lesson()`` returns it; the thresholds of :data:`~course_lib.lessons.WALKING_BAR`).
 
     * ``simulate(agent, env=None, seed=0, record_qpos=False, action_noise=0.0)``: one greedy
       episode, :func:`simulate_legged` with the lesson's reward terms;
-    * ``evaluate(agent, episodes=<the bar's>, seed=0, action_noise=1e-6, stop_early=False)``:
-      :func:`evaluate_walking` with ``bar = (mean_return, best_return, travel, max_falls)``.
+    * ``evaluate(agent, episodes=None, seed=0, action_noise=None, stop_early=False)``:
+      :func:`evaluate_walking` over the bar's episodes and action noise unless given.
     """
 
     def simulate(agent, env=None, seed: int | None = 0, record_qpos: bool = False, action_noise: float = 0.0) -> dict:
         env = env or make_env()
         return simulate_legged(agent, env, seed, record_qpos, reward_terms, action_dim, original_terms, action_noise)
 
-    def evaluate(
-        agent, episodes: int = episodes, seed: int = 0, action_noise: float = BAR_ACTION_NOISE, stop_early=False
-    ) -> dict:
-        return evaluate_walking(agent, simulate, make_env, episodes, seed, *bar, action_noise, stop_early)
+    def evaluate(agent, episodes: int | None = None, seed: int = 0, action_noise: float | None = None, stop_early=False) -> dict:
+        bar = lesson().bar
+        t = bar.thresholds
+        return evaluate_walking(
+            agent,
+            simulate,
+            make_env,
+            bar.episodes if episodes is None else episodes,
+            seed,
+            t["mean_return"],
+            t["best_return"],
+            t["travel"],
+            t["max_falls"],
+            t["action_noise"] if action_noise is None else action_noise,
+            stop_early,
+        )
 
-    simulate.__doc__ = f"One greedy episode of the {name} (see course_lib.lessons.common.simulate_legged)."
-    evaluate.__doc__ = f"The {name}'s bar, {bar} (see course_lib.lessons.common.evaluate_walking)."
+    simulate.__doc__ = "One greedy episode (see course_lib.lessons.common.simulate_legged)."
+    evaluate.__doc__ = "The lesson's walking bar (see course_lib.lessons.common.evaluate_walking and the record's bar)."
     return simulate, evaluate

@@ -1,4 +1,4 @@
-"""Lesson 2 helpers: greedy rollouts of the walking quadruped and its success bar."""
+"""Lesson 2: greedy rollouts of the walking quadruped, its record and its bar."""
 
 from __future__ import annotations
 
@@ -11,6 +11,8 @@ import numpy as np
 from ..envs.legged import ADDED_REWARD_TERMS
 from ..envs.quadruped import JOINTS, LEGS, QuadrupedWalkEnv, stand_pd_action
 from .common import (
+    BAR_ACTION_NOISE,
+    ORIGINAL_REWARD_KWARGS,
     comparison_table,
     fix_random_streams,
     legged_trajectory,
@@ -18,13 +20,15 @@ from .common import (
     restore_random_streams,
     walking_functions,
 )
+from .record import WALKING_BAR, Bar, Lesson
 
 __all__ = [
     "plot_run",
     "comparison_table",
     "reward_comparison",
     "push_test",
-    "ENV_ID",
+    "QUADRUPED",
+    "LESSON_RECORDS",
     "OBSERVATION_NAMES",
     "ACTION_NAMES",
     "REWARD_TERMS",
@@ -43,13 +47,6 @@ __all__ = [
     "fix_random_streams",
     "restore_random_streams",
 ]
-
-ENV_ID = "course_lib/QuadrupedWalk-v0"
-BAR_MEAN_RETURN = 190.0  # the older example's bar, over 10 greedy episodes
-BAR_BEST_RETURN = 300.0  # the current example's bar, on the best of them
-BAR_TRAVEL = 2.0  # m forward in 10 s
-BAR_EPISODES = 100  # random resets the bar is counted over
-BAR_MAX_FALLS = 2  # falls allowed among them
 
 #: One name per entry of the 44-element observation (the table of ``QuadrupedWalkEnv``), in order.
 OBSERVATION_NAMES = (
@@ -72,15 +69,14 @@ _VELOCITIES = slice(20, 28)  # joint velocities in the observation
 
 
 def make_env(**kwargs) -> gym.Env:
-    return gym.make(ENV_ID, **kwargs)
+    """The lesson's env, ``gym.make(QUADRUPED.env_id, **kwargs)``."""
+    return gym.make(QUADRUPED.env_id, **kwargs)
 
 
 #: ``simulate(agent, env=None, seed=0, record_qpos=False, action_noise=0.0)`` and
-#: ``evaluate(agent, episodes=BAR_EPISODES, seed=0, action_noise=1e-6, stop_early=False)``
-simulate, evaluate = walking_functions(
-    "quadruped", make_env, REWARD_TERMS, ORIGINAL_REWARD_TERMS, len(ACTION_NAMES),
-    (BAR_MEAN_RETURN, BAR_BEST_RETURN, BAR_TRAVEL, BAR_MAX_FALLS), BAR_EPISODES,
-)  # fmt: skip
+#: ``evaluate(agent, episodes=None, seed=0, action_noise=None, stop_early=False)`` (the bar of
+#: :data:`QUADRUPED`)
+simulate, evaluate = walking_functions(lambda: QUADRUPED, make_env, REWARD_TERMS, ORIGINAL_REWARD_TERMS, len(ACTION_NAMES))
 
 
 # ----------------------------------------------------------------------------------------------
@@ -221,4 +217,41 @@ def plot_run(run: dict):
     return plot_gait(run)
 
 
-show_3d, push_test, reward_comparison = lesson_helpers("quadruped", make_env, simulate)
+show_3d, push_test, reward_comparison = lesson_helpers(lambda: QUADRUPED, make_env, simulate)
+
+#: Lesson 2's record.
+QUADRUPED = Lesson(
+    name="quadruped",
+    title="Quadruped locomotion",
+    env_id="course_lib/QuadrupedWalk-v0",
+    algorithm="ddpg",
+    pretrained="quadruped_ddpg",
+    notebook="02_quadruped_ddpg.ipynb",
+    bar=Bar(
+        WALKING_BAR,
+        episodes=100,
+        thresholds={
+            "max_falls": 2,
+            "mean_return": 190.0,  # the older example's bar, over 10 greedy episodes
+            "best_return": 300.0,  # the current example's bar, on the best of them
+            "travel": 2.0,  # m forward in 10 s, in every full episode
+            "action_noise": BAR_ACTION_NOISE,
+        },
+    ),
+    check=evaluate,
+    simulate=simulate,
+    plot_run=plot_run,
+    observation_names=OBSERVATION_NAMES,
+    action_names=ACTION_NAMES,
+    reward_terms=REWARD_TERMS,
+    training_minutes=(60, 120),
+    original_reward=ORIGINAL_REWARD_KWARGS,
+    plots={
+        "torso height (m)": ["torso/z"],
+        "torso pitch and roll (rad)": ["torso/pitch", "torso/roll"],
+        "forward velocity (m/s)": ["reward/forward_velocity"],
+    },
+    track="torso",
+    published=False,  # no agent passes the bar yet: the notebook trains its own
+)
+LESSON_RECORDS = (QUADRUPED,)

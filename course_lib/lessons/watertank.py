@@ -1,19 +1,25 @@
-"""Lesson 4 helpers: closed-loop step responses of the water tank and the requirement check."""
+"""Lesson 4: closed-loop step responses of the water tank, its record and the requirement check."""
 
 from __future__ import annotations
+
+import dataclasses
 
 import gymnasium as gym
 import numpy as np
 
 from ..envs.water_tank import TankParameters, watertank_requirement
+from .record import Bar, Lesson
 
-__all__ = ["ENV_ID", "make_env", "simulate", "evaluate", "plot_run", "steady_state_voltage", "mpc_reward_along", "format_metrics"]
+__all__ = ["WATERTANK", "LESSON_RECORDS", "OBSERVATION_NAMES", "make_env", "simulate", "evaluate", "plot_run", "steady_state_voltage", "mpc_reward_along", "format_metrics"]
 
-ENV_ID = "course_lib/WaterTank-v0"
+#: One name per entry of the 6-element observation (the table of ``WaterTankEnv``): the
+#: reference now and one to four steps ago (m), and the level error (m).
+OBSERVATION_NAMES = ("ref", "ref_prev1", "ref_prev2", "ref_prev3", "ref_prev4", "level_error")
 
 
 def make_env(**kwargs) -> gym.Env:
-    return gym.make(ENV_ID, **kwargs)
+    """The lesson's env, ``gym.make(WATERTANK.env_id, **kwargs)``."""
+    return gym.make(WATERTANK.env_id, **kwargs)
 
 
 def simulate(agent, env: gym.Env | None = None, seed: int | None = 0, deterministic: bool = True) -> dict:
@@ -46,13 +52,20 @@ def simulate(agent, env: gym.Env | None = None, seed: int | None = 0, determinis
     }
 
 
-def evaluate(agent, episodes: int = 1, seed: int = 0) -> dict:
-    """The lesson's bar: the greedy step response meets the requirement (and returns 0)."""
-    runs = [simulate(agent, seed=seed + i) for i in range(episodes)]
+def evaluate(agent, episodes: int | None = None, seed: int = 0, stop_early: bool = False) -> dict:
+    """The bar of :data:`WATERTANK`: in each of ``episodes`` greedy episodes (the bar's unless
+    given) the step response meets the requirement (:func:`watertank_requirement`).
+    ``stop_early``: stop at the first that does not."""
+    episodes = WATERTANK.bar.episodes if episodes is None else episodes
+    runs = []
+    for i in range(episodes):
+        runs.append(simulate(agent, seed=seed + i))
+        if stop_early and not runs[-1]["metrics"]["meets_requirement"]:
+            break
     passed = all(run["metrics"]["meets_requirement"] for run in runs)
     return {
         "passed": bool(passed),
-        "episodes": episodes,
+        "episodes": len(runs),
         "returns": [run["return"] for run in runs],
         "metrics": runs[0]["metrics"],
     }
@@ -102,3 +115,30 @@ def plot_run(run: dict):
     from ..viz.plots import plot_step_response
 
     return plot_step_response(run, watertank_requirement())
+
+
+#: Lesson 4's record. The bar is the requirement itself: its thresholds are the fields of
+#: :func:`watertank_requirement`.
+WATERTANK = Lesson(
+    name="watertank",
+    title="Reward generation for a water tank",
+    env_id="course_lib/WaterTank-v0",
+    algorithm="td3",
+    pretrained="watertank_td3",
+    notebook="04_watertank_reward_generation.ipynb",
+    bar=Bar(
+        "greedy step response meets the requirement: >= {percent_rise} % of the step by {rise_time} s, within "
+        "{percent_settling} % of the step around {final_value} m from {settling_time} s on, overshoot <= "
+        "{percent_overshoot} %, undershoot <= {percent_undershoot} %",
+        episodes=1,
+        thresholds=dataclasses.asdict(watertank_requirement()),
+    ),
+    check=evaluate,
+    simulate=simulate,
+    plot_run=plot_run,
+    observation_names=OBSERVATION_NAMES,
+    action_names=("voltage",),
+    reward_terms=("reward_penalty",),  # the generated reward (<= 0): outside the requirement's band
+    training_minutes=(2, 4),
+)
+LESSON_RECORDS = (WATERTANK,)

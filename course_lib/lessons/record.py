@@ -1,0 +1,114 @@
+"""The lesson record: everything that is per lesson, described once.
+
+Each lesson module (``ball_balance``, ``quadruped``, ...) defines its :class:`Lesson` records at
+its end and lists them in ``LESSON_RECORDS``; :mod:`course_lib.lessons` collects them. The CLI,
+the README table, the benchmarks, the tests and the notebooks read the record and call through
+it (``lesson.make_env()``, ``lesson.evaluate(agent)``, ``lesson.simulate(agent)``,
+``lesson.plot_run(run)``), so a new lesson needs no list edited anywhere else.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import gymnasium as gym
+
+__all__ = ["Bar", "Lesson", "WALKING_BAR"]
+
+
+def _words(value):
+    """A threshold as the bar's sentence writes it: a tuple of strings as a list, ``1e-06`` as ``1e-6``."""
+    if isinstance(value, tuple) and all(isinstance(v, str) for v in value):
+        return value[0] if len(value) == 1 else ", ".join(value[:-1]) + " and " + value[-1]
+    if isinstance(value, float):
+        return format(value, "g").replace("e-0", "e-")
+    return value
+
+
+@dataclass(frozen=True)
+class Bar:
+    """A lesson's success bar: the thresholds its check reads, and the sentence that states them.
+
+    ``template`` has a ``{name}`` field for ``episodes`` and for each entry of ``thresholds``;
+    :attr:`description` fills them in, so the words and the check cannot disagree.
+    """
+
+    template: str
+    episodes: int  # evaluation episodes the bar is measured over
+    thresholds: dict = field(default_factory=dict)
+
+    @property
+    def description(self) -> str:
+        return self.template.format(episodes=self.episodes, **{k: _words(v) for k, v in self.thresholds.items()})
+
+    def __getitem__(self, name: str):
+        return self.thresholds[name]
+
+
+#: The walking lessons' bar: thresholds ``max_falls``, ``mean_return``, ``best_return`` (with the
+#: original's reward terms), ``travel`` (m, every full episode) and ``action_noise`` (relative).
+WALKING_BAR = (
+    "over {episodes} random resets, at most {max_falls} falls, mean greedy return >= {mean_return} and "
+    ">= {best_return} on the best (the original's reward terms), and at least {travel} m of forward travel "
+    "in every episode that runs the full 10 s; the same with a relative action noise of {action_noise}"
+)
+
+
+@dataclass(frozen=True)
+class Lesson:
+    """One lesson: its env, agent, shipped weights, bar, names and views.
+
+    The functions are the lesson module's own:
+
+    * ``check(agent, episodes, seed, stop_early=False, **kwargs) -> dict``: the bar (a report
+      with a boolean ``passed``; ``stop_early`` ends it at the first failure, for checks during
+      training); call it as :meth:`evaluate`;
+    * ``simulate(agent, env=None, seed=0) -> dict``: one recorded greedy episode;
+    * ``plot_run(run)``: the figure of such an episode;
+    * ``baseline(steps) -> (config, TrainingOptions)``: ES-RL lessons, plain TD3 with the same
+      networks for ``steps`` env steps (``python -m course_lib baseline``).
+    """
+
+    name: str
+    title: str
+    env_id: str
+    algorithm: str  # the config file in course_lib/configs and the agent it builds
+    pretrained: str  # the shipped agent's name in pretrained/manifest.json
+    notebook: str
+    bar: Bar
+    check: Callable
+    simulate: Callable
+    plot_run: Callable
+    observation_names: tuple[str, ...]
+    action_names: tuple[str, ...]
+    reward_terms: tuple[str, ...]  # the keys of the reward terms in ``info`` (they sum to the reward)
+    training_minutes: tuple[float, float]  # training the agent on 2 CPU cores: typical, worst case
+    training_kind: str = "sb3"  # "sb3": one SB3 off-policy agent (train); "es": the ES-RL loop (train_es)
+    original_reward: dict | None = None  # env keywords that give the original example's reward, where the course adds terms
+    baseline: Callable | None = None
+    view: dict | None = None  # how the 3-D view frames the robot (MeshcatScene.frame_camera's keywords); None: the whole robot
+    plots: dict | None = None  # the recording's key plots, {title: [series, ...]} (rerun's layout)
+    track: str | None = None  # the body the recording's 3-D camera follows (walking robots)
+    env_kwargs: dict | None = None  # what the agent trains on, beside the registered defaults
+    published: bool = True  # a pretrained agent that passes the bar ships in pretrained/
+
+    def result_type(self):
+        """The class of this lesson's training history (``TrainingResult`` or ``ESResult``)."""
+        from ..training import ESResult, TrainingResult
+
+        return ESResult if self.training_kind == "es" else TrainingResult
+
+    @property
+    def env_spec(self) -> gym.envs.registration.EnvSpec:
+        """The env's Gymnasium registration (entry point, time limit, default keywords)."""
+        return gym.spec(self.env_id)
+
+    def make_env(self, **kwargs) -> gym.Env:
+        """The env this lesson's agent trains on (the record's ``env_kwargs``, then ``kwargs``)."""
+        return gym.make(self.env_id, **{**(self.env_kwargs or {}), **kwargs})
+
+    def evaluate(self, agent, episodes: int | None = None, seed: int = 0, **kwargs) -> dict:
+        """The lesson's bar for ``agent`` (a dict with a boolean ``passed``), over the bar's episodes
+        unless ``episodes`` is given."""
+        return self.check(agent, episodes=self.bar.episodes if episodes is None else episodes, seed=seed, **kwargs)
