@@ -35,13 +35,6 @@ def _lesson(name: str):
     return LESSONS[name]
 
 
-def _set_threads(n: int | None) -> None:
-    import torch
-
-    if n:
-        torch.set_num_threads(n)
-
-
 def _load_agent(lesson, agent_arg: str):
     from .pretrained import PretrainedError, load_pretrained
 
@@ -362,8 +355,9 @@ def main(argv=None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     args = build_parser().parse_args(argv)
     args.argv = argv
-    if hasattr(args, "threads"):
-        _set_threads(args.threads)
+    from .torch_setup import configure_torch
+
+    configure_torch(getattr(args, "threads", None))
     import course_lib  # noqa: F401  (registers the environments)
     from course_lib.training import CheckpointError
 

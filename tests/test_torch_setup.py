@@ -1,0 +1,37 @@
+"""configure_torch: the one place that sets torch's threads and subnormal handling."""
+
+import subprocess
+import sys
+
+import pytest
+import torch
+
+from course_lib import configure_torch
+
+
+def test_import_changes_nothing_in_torch():
+    code = (
+        "import torch; torch.set_num_threads(2); import course_lib; "
+        "assert torch.get_num_threads() == 2, torch.get_num_threads(); "
+        "x = torch.tensor([1e-40]); assert float(x * 1.0) != 0.0"
+    )
+    subprocess.run([sys.executable, "-c", code], check=True)
+
+
+def test_configure_torch_sets_threads_and_flushes_subnormals(monkeypatch):
+    before = torch.get_num_threads()
+    try:
+        monkeypatch.setenv("COURSE_TORCH_THREADS", "2")
+        assert configure_torch() == 2 and torch.get_num_threads() == 2
+        assert configure_torch(1) == 1 and torch.get_num_threads() == 1
+        assert float(torch.tensor([1e-40]) * 1.0) == 0.0
+    finally:
+        configure_torch(before)
+
+
+def test_bad_thread_counts_are_refused(monkeypatch):
+    monkeypatch.setenv("COURSE_TORCH_THREADS", "many")
+    with pytest.raises(ValueError, match="COURSE_TORCH_THREADS='many'"):
+        configure_torch()
+    with pytest.raises(ValueError, match="at least one thread"):
+        configure_torch(0)
