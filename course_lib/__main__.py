@@ -118,8 +118,8 @@ def cmd_train(args) -> int:
             raise SystemExit(f"error: --init-from {init}: not an agent of this lesson's networks ({exc}).") from None
         config["es"] = {**config.get("es", {}), **config.get("warm_start_es", {})}
     run_dir = pathlib.Path(args.run_dir or f"runs/{lesson.pretrained}_seed{args.seed}")
-    if args.workers is not None and lesson.training_kind != "es":
-        raise SystemExit(f"error: --workers is for the ES-TD3 lessons; {lesson.name!r} trains one agent on one env.")
+    if (args.workers is not None or args.ray_address) and lesson.training_kind != "es":
+        raise SystemExit(f"error: --workers and --ray-address are for the ES-TD3 lessons; {lesson.name!r} trains one agent on one env.")
     if args.confirm and not args.until_bar:
         raise SystemExit("error: --confirm N adds resets to --until-bar's check; give --until-bar as well.")
     if args.confirm < 0:
@@ -153,7 +153,11 @@ def cmd_train(args) -> int:
         es = {**config["es"], "seed": args.seed, "progress_bar": not args.no_progress, "verbose": 1 if args.no_progress else 0}
         if args.max_episodes:
             es["max_generations"] = args.max_episodes
-        if args.workers is not None:  # the results do not depend on it (every backend gives the same)
+        if args.ray_address:  # the results do not depend on the backend (every backend gives the same)
+            es.update(parallel_backend="ray", ray_address=args.ray_address)
+            if args.workers is not None:
+                es["num_workers"] = max(1, args.workers)
+        elif args.workers is not None:
             es.update(parallel_backend="processes" if args.workers > 0 else "none", num_workers=max(1, args.workers))
         result = train_es(
             agent,
@@ -307,6 +311,12 @@ def build_parser() -> argparse.ArgumentParser:
         "--workers",
         type=int,
         help="ES-TD3: population evaluation processes (0: in this process); the results are the same for any value",
+    )
+    p.add_argument(
+        "--ray-address",
+        metavar="HOST:PORT",
+        help="ES-TD3: evaluate the population on this Ray cluster (started with `ray start --head`); "
+        "with --workers, that many Ray workers",
     )
     p.add_argument(
         "--until-bar",

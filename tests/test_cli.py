@@ -81,8 +81,10 @@ def test_td3_baseline_of_the_es_lesson(tmp_path, monkeypatch, capsys):
         main(["baseline", "watertank", "--steps", "10"])
     with pytest.raises(SystemExit, match="positive"):
         main(["baseline", "biped", "--steps", "0"])
-    with pytest.raises(SystemExit, match="--workers is for the ES-TD3 lessons"):
+    with pytest.raises(SystemExit, match="--workers and --ray-address are for the ES-TD3 lessons"):
         main(["train", "watertank", "--workers", "2"])
+    with pytest.raises(SystemExit, match="--workers and --ray-address are for the ES-TD3 lessons"):
+        main(["train", "watertank", "--ray-address", "127.0.0.1:6379"])
 
 
 def test_simulate_every_lesson_with_a_figure(capsys, tmp_path):

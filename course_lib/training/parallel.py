@@ -8,7 +8,10 @@ Every backend has one interface::
 ``param_vectors[i]`` is a flat parameter vector of the actor (the order of
 ``torch.nn.utils.parameters_to_vector(actor.parameters())``) and ``seeds[i]`` the reset seeds of
 its greedy episodes, one per episode. An episode depends only on its parameters and its seed,
-never on which worker runs it, so every backend returns identical results.
+never on which worker runs it, and results come back in the order of the tasks, so every backend
+returns identical results. On a Ray cluster of several machines that holds as long as they run
+the same library versions on the same kind of CPU (torch and MuJoCo may round differently on
+another).
 
 Backends
 --------
@@ -17,7 +20,14 @@ Backends
                  builds its env and its actor copy once, then receives parameter vectors as numpy.
                  The env factory travels by value (cloudpickle), so a lambda or a function defined
                  in a notebook works.
-``"ray"``        Ray actors (optional dependency, imported only when chosen).
+``"ray"``        Ray actors (optional dependency, imported only when chosen), each needing one CPU.
+                 ``address`` names a running cluster (``"<head-ip>:6379"``, what ``ray start
+                 --head`` prints; ``"auto"``: the one ``ray start`` started on this machine); left
+                 out, the ``RAY_ADDRESS`` environment variable names it, as for Ray's own tools.
+                 With neither (or ``"local"``), a local Ray runtime with ``num_workers`` CPUs is
+                 started for the evaluator and stopped with it. A driver that joined a cluster
+                 only disconnects when closed; the cluster keeps running. Every machine of the
+                 cluster needs the course installed (``pip install -r environment.txt``).
 
 Workers run torch with one thread: the course's networks are small, and processes that each
 start several threads only fight over the cores.
@@ -29,6 +39,8 @@ import copy
 import io
 import os
 import pickle
+import socket
+import warnings
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any, NamedTuple
@@ -37,6 +49,8 @@ import gymnasium as gym
 import numpy as np
 import torch as th
 from torch.nn.utils import vector_to_parameters
+
+from ..torch_setup import configure_torch
 
 __all__ = [
     "BACKENDS",
@@ -48,6 +62,7 @@ __all__ = [
     "RayEvaluator",
     "make_env_fn",
     "make_evaluator",
+    "ray_address",
     "actor_copy",
 ]
 
@@ -259,7 +274,7 @@ def _init_worker(env_fn_blob: bytes, actor_blob: bytes, max_steps: int) -> None:
     # A failing initializer would make the pool start replacement workers forever: keep the
     # error and report it from the first task instead.
     global _WORKER, _WORKER_ERROR
-    th.set_num_threads(1)
+    configure_torch(1)  # as the driver runs torch (one thread, subnormals flushed): the same numbers
     try:
         _WORKER = PolicyRunner(pickle.loads(env_fn_blob), _actor_from_bytes(actor_blob), max_steps)
     except BaseException as exc:
@@ -320,44 +335,142 @@ class _RayRunner:
     """The Ray actor class body (wrapped with ``ray.remote`` on first use)."""
 
     def __init__(self, env_fn_blob: bytes, actor_blob: bytes, max_steps: int):
-        th.set_num_threads(1)
+        configure_torch(1)  # as the driver runs torch (one thread, subnormals flushed): the same numbers
         self.runner = PolicyRunner(pickle.loads(env_fn_blob), _actor_from_bytes(actor_blob), max_steps)
 
     def run(self, params, seeds):
         return self.runner.run(params, seeds)
 
 
-class RayEvaluator(_Evaluator):
-    """Backend ``"ray"``: ``num_workers`` Ray actors, each with its env and actor copy.
+RAY_ADDRESS_VARIABLE = "RAY_ADDRESS"
+CONNECT_TIMEOUT_S = 5.0  # for the TCP check of a named cluster before Ray, which retries for minutes
 
-    Starts a local Ray runtime with ``num_cpus=num_workers`` unless one is running already, and
-    shuts down only a runtime it started itself.
+
+def ray_address(address: str | None = None) -> tuple[str | None, str]:
+    """The Ray cluster an evaluator joins and where it was named: ``(address, source)``.
+
+    ``address`` if given, else ``$RAY_ADDRESS`` if set and non-empty, else ``(None, "")``: no
+    cluster is named and a local runtime is started. ``"local"`` also means no cluster.
+    """
+    source = "the address argument"
+    if address is None:
+        address, source = os.environ.get(RAY_ADDRESS_VARIABLE) or None, f"${RAY_ADDRESS_VARIABLE}"
+    if address is not None:
+        address = address.strip()
+    if not address or address == "local":
+        return None, ""
+    return address, source
+
+
+def _unreachable(address: str, source: str, why: str) -> str:
+    unset = f" (unset {RAY_ADDRESS_VARIABLE} for that)" if source.startswith("$") else ""
+    return (
+        f"Cannot reach a Ray cluster at {address!r}, named by {source}: {why.rstrip('.')}. Start one with "
+        "`ray start --head` on its head machine (join others with `ray start --address=<head-ip>:6379`) "
+        f"and pass the address it prints, or name no cluster{unset} to evaluate on a local Ray runtime."
+    )
+
+
+def _check_reachable(address: str, source: str, timeout_s: float = CONNECT_TIMEOUT_S) -> None:
+    """Raise ConnectionError at once when nothing listens at ``host:port`` (``ray.init`` would retry
+    for many minutes). Addresses that are not ``host:port`` (``"auto"``) are left to Ray."""
+    host, sep, port = address.split("://", 1)[-1].rpartition(":")
+    if not sep or not port.isdigit() or not host:
+        return
+    try:
+        socket.create_connection((host.strip("[]"), int(port)), timeout=timeout_s).close()
+    except OSError as exc:
+        raise ConnectionError(_unreachable(address, source, f"no answer on TCP port {port} ({exc})")) from exc
+
+
+def _connect_ray(ray, address: str, source: str) -> None:
+    from ray.exceptions import AuthenticationError
+
+    _check_reachable(address, source)
+    try:
+        ray.init(address=address, log_to_driver=False)
+    except (ConnectionError, RuntimeError, AuthenticationError) as exc:
+        if ray.is_initialized():
+            ray.shutdown()
+        chain, e = [], exc
+        while e is not None and len(chain) < 10:
+            chain.append(e)
+            e = e.__cause__ or e.__context__
+        # Ray's retry loop reports the AuthenticationError of its last try inside a RuntimeError's text
+        if any(isinstance(e, AuthenticationError) or "InvalidAuthToken" in str(e) for e in chain):
+            raise ConnectionError(
+                f"The Ray cluster at {address!r}, named by {source}, asks for an authentication token: set "
+                "RAY_AUTH_MODE=token for this process too (before it imports Ray), with the cluster's token in "
+                f"~/.ray/auth_token or RAY_AUTH_TOKEN. Ray said: {exc}"
+            ) from exc
+        raise ConnectionError(_unreachable(address, source, f"{type(exc).__name__}: {exc}")) from exc
+
+
+class RayEvaluator(_Evaluator):
+    """Backend ``"ray"``: ``num_workers`` Ray actors, each with its env and actor copy and one CPU.
+
+    ``address`` (else ``$RAY_ADDRESS``) names a running cluster to join with
+    ``ray.init(address=...)``; with neither, a local runtime with ``num_cpus=num_workers`` is
+    started. A runtime this process already has (``ray.init`` called before) is used as it is.
+    :meth:`close` kills the actors and shuts down only what this evaluator started or joined
+    (``ray.shutdown()``, which for a joined cluster only disconnects). ``num_workers=None``: one
+    actor per CPU of the cluster (locally: of this machine), at most ``n_tasks``. A cluster that
+    cannot be reached raises :class:`ConnectionError` within seconds, naming the address.
     """
 
     backend = "ray"
 
-    def __init__(self, env_fn, actor, max_steps: int, num_workers: int = 2):
+    def __init__(
+        self,
+        env_fn,
+        actor,
+        max_steps: int,
+        num_workers: int | None = 2,
+        address: str | None = None,
+        n_tasks: int | None = None,
+    ):
         ray = _import_ray()
         env_blob = _serialise_env_fn(env_fn, self.backend)
         self._ray = ray
-        self._started = not ray.is_initialized()
-        ray.init(num_cpus=int(num_workers), include_dashboard=False, ignore_reinit_error=True, log_to_driver=False)
-        blob = ray.put(_actor_bytes(actor_copy(actor)))
-        remote = ray.remote(num_cpus=1)(_RayRunner)
-        self._workers = [remote.remote(env_blob, blob, max_steps) for _ in range(int(num_workers))]
+        self._workers = []
+        self.address, source = ray_address(address)
+        self._owns = not ray.is_initialized()  # else: this process's runtime, whoever set it up, stays
+        if self._owns and self.address is None:
+            num_workers = num_workers or default_num_workers(n_tasks or os.cpu_count() or 1)
+            ray.init(address="local", num_cpus=int(num_workers), include_dashboard=False, log_to_driver=False)
+        elif self._owns:
+            _connect_ray(ray, self.address, source)
+        try:
+            cpus = int(ray.cluster_resources().get("CPU", 0))
+            if num_workers is None:
+                num_workers = max(1, min(cpus, int(n_tasks)) if n_tasks else cpus)
+            self.num_workers = int(num_workers)
+            if self.num_workers > cpus:
+                warnings.warn(
+                    f"{self.num_workers} Ray workers asked, each needing a CPU, but the Ray runtime has {cpus} CPUs: "
+                    "the evaluation waits until the others get one. Ask for fewer workers or add machines.",
+                    stacklevel=2,
+                )
+            blob = ray.put(_actor_bytes(actor_copy(actor)))
+            remote = ray.remote(num_cpus=1)(_RayRunner)
+            self._workers = [remote.remote(env_blob, blob, max_steps) for _ in range(self.num_workers)]
+        except BaseException:
+            self.close()  # no `with` block closes an evaluator whose constructor failed
+            raise
 
     def evaluate(self, param_vectors, seeds):
         tasks = self._tasks(param_vectors, seeds)
         futures = [self._workers[i % len(self._workers)].run.remote(p, s) for i, (p, s) in enumerate(tasks)]
-        return self._ray.get(futures)
+        return self._ray.get(futures)  # in the order of the tasks
 
     def close(self):
         ray = self._ray
         for w in getattr(self, "_workers", []):
             ray.kill(w)
         self._workers = []
-        if self._started and ray.is_initialized():
+        if getattr(self, "_owns", False) and ray.is_initialized():
             ray.shutdown()
+            self._owns = False
 
 
 def default_num_workers(n_tasks: int) -> int:
@@ -372,18 +485,24 @@ def make_evaluator(
     num_workers: int | None = None,
     context: str = "spawn",
     n_tasks: int | None = None,
+    address: str | None = None,
 ) -> Any:
     """The evaluator of ``backend`` (see the module docstring); close it (or use ``with``) when done.
 
-    ``env_fn`` may also be a gym env id.
+    ``env_fn`` may also be a gym env id. ``num_workers`` defaults to one worker per CPU, at most
+    ``n_tasks`` (on a Ray cluster: per CPU of the cluster). ``address`` names the Ray cluster of
+    the ``"ray"`` backend (default: ``$RAY_ADDRESS``, else a local runtime); the other backends
+    take none.
     """
     backend = backend.lower()
     env_fn = make_env_fn(env_fn)
+    if address is not None and backend != "ray":
+        raise ValueError(f"address names a Ray cluster: it goes with backend 'ray', not {backend!r}.")
+    if backend == "ray":
+        return RayEvaluator(env_fn, actor, max_steps, num_workers, address=address, n_tasks=n_tasks)
     if backend == "none":
         return InProcessEvaluator(env_fn, actor, max_steps)
     workers = num_workers or default_num_workers(n_tasks or os.cpu_count() or 1)
     if backend == "processes":
         return ProcessEvaluator(env_fn, actor, max_steps, workers, context)
-    if backend == "ray":
-        return RayEvaluator(env_fn, actor, max_steps, workers)
     raise ValueError(f"Unknown parallel backend {backend!r}; choose one of {BACKENDS}.")
