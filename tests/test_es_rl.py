@@ -220,7 +220,7 @@ def test_fitness_is_the_mean_over_evaluations():
     agent = tiny_agent()
     trainer = ESTrainer(agent, ENV_ID, tiny_options(max_generations=1, train_epochs=0, evaluations_per_individual=2))
     result = trainer.train()
-    assert result.total_env_steps == agent.replay_buffer.size() == 5 * 2 * 20
+    assert result.total_steps == agent.replay_buffer.size() == 5 * 2 * 20
     rewards = agent.replay_buffer.rewards[:200, 0].reshape(5, 2, 20).sum(axis=2)  # per individual and episode
     np.testing.assert_allclose(result.generations[0]["fitness"], rewards.mean(axis=1), rtol=1e-5)
 
@@ -230,7 +230,7 @@ def test_generation_fills_shared_buffer_like_sb3():
     opts = tiny_options(max_generations=1, train_epochs=0)
     trainer = ESTrainer(agent, ENV_ID, opts)
     result = trainer.train()
-    rb, n = agent.replay_buffer, result.total_env_steps
+    rb, n = agent.replay_buffer, result.total_steps
     assert n == (4 + 1) * 20 and rb.size() == n == agent.num_timesteps
     assert rb.observations.shape[1:] == (1, 3) and rb.actions.shape[1:] == (1, 1)
     actions = rb.actions[:n, 0]
@@ -359,7 +359,7 @@ def test_short_mode_is_tiny_and_verbose_prints(monkeypatch, capsys):
     monkeypatch.setenv("COURSE_SHORT", "1")
     opts = ESTrainingOptions(population_size=6, max_generations=50, max_steps_per_episode=200, verbose=1, progress_bar=True)
     r = train_es(tiny_agent(), ENV_ID, opts)
-    assert r.num_generations == 2 and r.total_env_steps <= 400 and r.info["short_mode"]
+    assert r.num_generations == 2 and r.total_steps <= 400 and r.info["short_mode"]
     assert capsys.readouterr().out.count("Generation") == 2
 
 

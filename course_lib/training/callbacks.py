@@ -1,23 +1,32 @@
 """SB3 callbacks that carry the original's training options: episodes, evaluation, stopping,
-saving, checkpoints, the data logger and the progress bar."""
+saving, checkpoints, the data logger and the progress bar.
+
+:class:`RunMonitor` is what both training loops share: after each *unit* of training (an
+episode of one SB3 agent, a generation of the evolution strategy) it checks the save and the
+stop criterion (and the stop condition), records how training stopped, updates the progress
+bar and writes checkpoints when due. :class:`TrainingMonitor` counts episodes of an SB3
+off-policy agent; :class:`~course_lib.training.es_rl.GenerationMonitor` counts generations.
+"""
 
 from __future__ import annotations
 
 import json
 import math
 import pathlib
+import pickle
 import time
 
 import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 
-from .options import Evaluator, TrainingOptions, criterion_value
-from .results import TrainingResult
+from .checkpoints import CHECKPOINT_FILES, rng_state, write_checkpoint
+from .options import CommonOptions, Evaluator, TrainingOptions, integer
+from .results import CONDITION_HOLDS, RunResult, TrainingResult
 
-__all__ = ["TrainingMonitor", "evaluate_policy_returns", "CHECKPOINT_FILES"]
+__all__ = ["RunMonitor", "TrainingMonitor", "CriticWarmup", "evaluate_policy_returns", "CHECKPOINT_FILES"]
 
-#: Files of a checkpoint directory.
-CHECKPOINT_FILES = {"agent": "agent.zip", "buffer": "replay_buffer.pkl", "result": "result.json", "state": "state.json"}
+#: The losses SB3's TD3 / DDPG / SAC log after each update, which the monitor averages per episode.
+LOSS_KEYS = ("train/actor_loss", "train/critic_loss")
 
 
 def evaluate_policy_returns(agent, env, num_episodes: int, max_steps: int, seeds=None) -> list[float]:
@@ -36,14 +45,149 @@ def evaluate_policy_returns(agent, env, num_episodes: int, max_steps: int, seeds
     return returns
 
 
-class TrainingMonitor(BaseCallback):
-    """One callback for the whole training-options vocabulary.
+class RunMonitor(BaseCallback):
+    """The part of the training-options vocabulary that both loops share (see the module docstring).
+
+    A subclass records its unit in ``result`` and then calls :meth:`end_of_unit`; it says what
+    a unit is (:attr:`unit`, :meth:`units_done`), what a checkpoint holds
+    (:meth:`checkpoint_files`) and, where it differs, how the stop condition is asked and the
+    agent saved. Checkpoints fall due at the end of a unit and are written when the loop next
+    starts a rollout (after the agent's updates for that unit), or at the end of training.
+    """
+
+    unit = "episode"
+    #: The checkpoint file written last, which marks a complete checkpoint.
+    marker = CHECKPOINT_FILES["state"]
+
+    def __init__(
+        self,
+        options: CommonOptions,
+        result: RunResult,
+        checkpoint_dir=None,
+        progress_bar: bool = True,
+        max_units: int | None = None,
+        stop_condition=None,
+        verbose: int = 0,
+    ):
+        super().__init__(verbose)
+        self.options, self.result = options, result
+        self.checkpoint_dir = pathlib.Path(checkpoint_dir) if checkpoint_dir else None
+        self.max_units = max_units
+        self.stop_condition = stop_condition  # asked once the stop criterion is met
+        self.show_progress = progress_bar
+        self._bar = None
+        self._checkpoint_due = False
+        self._last_checkpoint = -math.inf  # perf_counter() of the last checkpoint written
+        self._t0 = time.perf_counter()
+        self._wall0 = result.wall_time_s
+
+    # ------------------------------------------------------------------ what a subclass says
+    def units_done(self) -> int:
+        raise NotImplementedError
+
+    def at_unit_boundary(self) -> bool:
+        """Between two units (where a checkpoint can be resumed from exactly)."""
+        return True
+
+    def checkpoint_files(self) -> dict:
+        raise NotImplementedError
+
+    def ask_stop_condition(self) -> bool:
+        """Ask the stop condition about the agent; record the answer in ``info["stop_checks"]``."""
+        passed, report = self.stop_condition(self.model)
+        self._record_check(bool(passed), report)
+        return bool(passed)
+
+    def save_agent(self, path: pathlib.Path) -> None:
+        self.model.save(path)
+
+    def progress_postfix(self) -> dict:
+        return {}
+
+    def report_unit(self) -> None:
+        """A line per unit for ``verbose >= 1`` (none by default)."""
+
+    # ------------------------------------------------------------------ shared
+    def wall_time(self) -> float:
+        return self._wall0 + time.perf_counter() - self._t0
+
+    def _record_check(self, passed: bool, report) -> None:
+        entry = {self.unit: self.units_done(), "passed": passed, "report": report}
+        self.result.info.setdefault("stop_checks", []).append(entry)
+
+    def _on_training_start(self) -> None:
+        self._t0 = time.perf_counter()
+        self._wall0 = self.result.wall_time_s
+        if self.show_progress:
+            from tqdm.auto import tqdm
+
+            desc = "training" if self.unit == "episode" else "evolution strategy"
+            self._bar = tqdm(total=self.max_units, initial=self.units_done(), unit=self.unit, desc=desc)
+
+    def _on_rollout_start(self) -> None:
+        if self._checkpoint_due and self.at_unit_boundary():
+            self._checkpoint_due = False
+            self.save_checkpoint()
+
+    def _on_training_end(self) -> None:
+        self.result.wall_time_s = self.wall_time()
+        if self.checkpoint_dir is not None and (self.result.stopped_by or self.at_unit_boundary()):
+            self.save_checkpoint()  # the end of training: always written
+        if self._bar is not None:
+            self._bar.close()
+
+    def end_of_unit(self, budget_used: str | None = None) -> bool:
+        """After a unit was recorded: save, stop, progress and checkpoint; False stops training.
+
+        ``budget_used`` is the stop reason when the unit used up the loop's step budget.
+        """
+        o, r = self.options, self.result
+        save_value = r.criterion_value(o.save_agent_criteria)
+        if save_value is not None and save_value >= o.save_agent_value:
+            folder = pathlib.Path(o.save_agent_directory)
+            folder.mkdir(parents=True, exist_ok=True)
+            self.save_agent(folder / f"Agent{self.units_done()}.zip")
+        value = r.criterion_value(o.stop_training_criteria)
+        met = value is not None and value >= o.stop_training_value
+        if met and self.stop_condition is not None:
+            met = self.ask_stop_condition()
+        if met:
+            reason = f"{o.stop_training_criteria} {value:.4g} >= {o.stop_training_value:.4g}"
+            if self.stop_condition is not None:
+                r.record_stop("condition", reason + CONDITION_HOLDS, o.stop_training_criteria)
+            else:
+                r.record_stop("criterion", reason, o.stop_training_criteria)
+        elif self.max_units is not None and self.units_done() >= self.max_units:
+            r.record_stop("limit", f"reached {self.units_done()} {self.unit}s")
+        elif budget_used:
+            r.record_stop("budget", budget_used)
+        self.report_unit()
+        if self._bar is not None:
+            self._bar.set_postfix(self.progress_postfix(), refresh=False)
+            self._bar.update(1)
+        finished = bool(r.stopped_by)
+        if not finished and self.checkpoint_dir is not None and self.units_done() % o.checkpoint_frequency == 0:
+            if time.perf_counter() - self._last_checkpoint >= o.checkpoint_min_interval_s:
+                self._checkpoint_due = True
+        return not finished
+
+    def save_checkpoint(self) -> pathlib.Path:
+        """Write a checkpoint now (see :func:`~course_lib.training.checkpoints.write_checkpoint`)."""
+        if self.checkpoint_dir is None:
+            raise ValueError("No checkpoint_dir was given.")
+        self._last_checkpoint = time.perf_counter()
+        self.result.wall_time_s = self.wall_time()
+        return write_checkpoint(self.checkpoint_dir, self.checkpoint_files(), self.marker)
+
+
+class TrainingMonitor(RunMonitor):
+    """The training-options vocabulary for one SB3 off-policy agent, episode by episode.
 
     After each finished episode it records the episode in a :class:`TrainingResult` (the data
     logger), logs ``charts/*`` and ``losses/*`` scalars to SB3's logger, runs the
     :class:`Evaluator` when due, saves the agent when the save criterion is met, writes a
     checkpoint when due, updates the progress bar and stops training when the stop criterion
-    is met or ``max_episodes`` is reached.
+    is met, ``max_episodes`` is reached or ``max_total_steps`` are used.
     """
 
     def __init__(
@@ -58,17 +202,24 @@ class TrainingMonitor(BaseCallback):
         verbose: int = 0,
         max_total_steps: int | None = None,
         stop_condition=None,
+        logged_losses: dict | None = None,
     ):
-        super().__init__(verbose)
-        self.stop_condition = stop_condition  # extra check once the stop criterion is met (see train)
-        self.options, self.result, self.evaluator, self.eval_env = options, result, evaluator, eval_env
-        self.checkpoint_dir = pathlib.Path(checkpoint_dir) if checkpoint_dir else None
-        self.max_episodes = max_episodes or options.max_episodes
+        super().__init__(
+            options,
+            result,
+            checkpoint_dir=checkpoint_dir,
+            progress_bar=progress_bar,
+            max_units=max_episodes or options.max_episodes,
+            stop_condition=stop_condition,
+            verbose=verbose,
+        )
+        self.evaluator, self.eval_env = evaluator, eval_env
+        self.max_episodes = self.max_units
         self.max_total_steps = max_total_steps  # steps in this run; stop at the first episode end past it
-        self.show_progress = progress_bar
-        self._bar = None
-        self._checkpoint_due = False
-        self._last_checkpoint = -math.inf  # perf_counter() of the last checkpoint written
+        self._condition_asked_at = None
+        # the losses of the update made just before a checkpoint, which the next step reads
+        # from the logger: a resumed run is given them (see checkpoint_files)
+        self._logged_losses = dict(logged_losses or {})
         self._reset_episode()
 
     # ------------------------------------------------------------------ episode bookkeeping
@@ -76,19 +227,17 @@ class TrainingMonitor(BaseCallback):
         self._ep_reward, self._ep_steps = 0.0, 0
         self._actor_losses, self._critic_losses = [], []
 
+    def units_done(self) -> int:
+        return self.result.episodes
+
+    def at_unit_boundary(self) -> bool:
+        return self._ep_steps == 0
+
     def _on_training_start(self) -> None:
-        self._t0 = time.perf_counter()
+        super()._on_training_start()
         self._steps_at_start = self.num_timesteps
-        self._wall0 = self.result.wall_time_s
-        if self.show_progress:
-            from tqdm.auto import tqdm
-
-            self._bar = tqdm(total=self.max_episodes, initial=self.result.episodes, unit="episode", desc="training")
-
-    def _on_training_end(self) -> None:
-        self.result.wall_time_s = self._wall0 + time.perf_counter() - self._t0
-        if self._bar is not None:
-            self._bar.close()
+        for key, value in self._logged_losses.items():
+            self.model.logger.record(key, value)
 
     def _on_step(self) -> bool:
         if len(self.locals["dones"]) != 1:
@@ -96,10 +245,10 @@ class TrainingMonitor(BaseCallback):
         self._ep_reward += float(self.locals["rewards"][0])
         self._ep_steps += 1
         values = self.model.logger.name_to_value
-        if "train/actor_loss" in values:
-            self._actor_losses.append(float(values["train/actor_loss"]))
-        if "train/critic_loss" in values:
-            self._critic_losses.append(float(values["train/critic_loss"]))
+        if LOSS_KEYS[0] in values:
+            self._actor_losses.append(float(values[LOSS_KEYS[0]]))
+        if LOSS_KEYS[1] in values:
+            self._critic_losses.append(float(values[LOSS_KEYS[1]]))
         if not self.locals["dones"][0]:
             return True
         return self._on_episode_end()
@@ -127,90 +276,65 @@ class TrainingMonitor(BaseCallback):
             )
             r.add_evaluation(r.episodes, ev.summarise(returns), returns)
             log.record("charts/evaluation_statistic", r.evaluation_statistics[-1])
-        o = self.options
-        save_value = criterion_value(o.save_agent_criteria, r)
-        if save_value is not None and save_value >= o.save_agent_value:
-            folder = pathlib.Path(o.save_agent_directory)
-            folder.mkdir(parents=True, exist_ok=True)
-            self.model.save(folder / f"Agent{r.episodes}.zip")
-        stop_value = criterion_value(o.stop_training_criteria, r)
-        stop = stop_value is not None and stop_value >= o.stop_training_value
-        if stop and self.stop_condition is not None and self._condition_due(o.stop_training_criteria):
-            stop, why = self.stop_condition(self.model)
-            r.info.setdefault("stop_checks", []).append({"episode": r.episodes, "passed": bool(stop), "report": why})
-            log.record("charts/stop_check_passed", float(stop))
-        elif stop and self.stop_condition is not None:
-            stop = False  # asked already about this evaluation
-        if stop:
-            r.stop_reason = f"{o.stop_training_criteria} {stop_value:.4g} >= {o.stop_training_value:.4g}"
-            if self.stop_condition is not None:
-                r.stop_reason += " and the stop condition holds"
-        elif r.episodes >= self.max_episodes:
-            r.stop_reason = f"reached {r.episodes} episodes"
-        elif budget_used:
-            r.stop_reason = f"used the step budget of {self.max_total_steps} steps ({steps_done} steps)"
-        if self._bar is not None:
-            post = {"reward": f"{r.episode_rewards[-1]:.3g}", "avg": f"{r.average_rewards[-1]:.3g}"}
-            if r.evaluation_statistics:
-                post["eval"] = f"{r.evaluation_statistics[-1]:.3g}"
-            self._bar.set_postfix(post, refresh=False)
-            self._bar.update(1)
+        budget = f"used the step budget of {self.max_total_steps} steps ({steps_done} steps)" if budget_used else None
+        go_on = self.end_of_unit(budget)
         log.dump(self.num_timesteps)
-        finished = bool(r.stop_reason)
-        if finished:
-            # SB3 stores a step's transition only after on_step returns True; store this last
-            # one ourselves (SB3's own call) so that neither the buffer nor a checkpoint loses it.
-            if getattr(self.model, "replay_buffer", None) is not None:
-                loc = self.locals
-                self.model._store_transition(
-                    self.model.replay_buffer, loc["buffer_actions"], loc["new_obs"], loc["rewards"], loc["dones"], loc["infos"]
-                )
-            if self.checkpoint_dir is not None:
-                self.save_checkpoint()
-        elif self.checkpoint_dir is not None and r.episodes % o.checkpoint_frequency == 0:
-            if time.perf_counter() - self._last_checkpoint >= o.checkpoint_min_interval_s:
-                self._checkpoint_due = True  # written in _on_rollout_end, once the transition is stored
-        return not finished
+        if not go_on and getattr(self.model, "replay_buffer", None) is not None:
+            # SB3 stores a step's transition only after on_step returns True; store this last one
+            # with SB3's own method, so that neither the buffer nor the final checkpoint loses it.
+            # (The one use of a private SB3 name in the callbacks: SB3 has no public one for it.)
+            loc = self.locals
+            self.model._store_transition(
+                self.model.replay_buffer, loc["buffer_actions"], loc["new_obs"], loc["rewards"], loc["dones"], loc["infos"]
+            )
+        return go_on
 
-    def _condition_due(self, criterion: str) -> bool:
-        """The stop condition is asked once per evaluation for "EvaluationStatistic" (its value
-        only changes then), once per episode for the other criteria."""
-        if criterion != "EvaluationStatistic":
-            return True
-        n = len(self.result.evaluation_statistics)
-        due, self._condition_asked_at = n != getattr(self, "_condition_asked_at", None), n
-        return due
+    def ask_stop_condition(self) -> bool:
+        """Asked once per evaluation for "EvaluationStatistic" (its value only changes then),
+        once per episode for the other criteria."""
+        if self.options.stop_training_criteria == "EvaluationStatistic":
+            n = len(self.result.evaluation_statistics)
+            due, self._condition_asked_at = n != self._condition_asked_at, n
+            if not due:
+                return False
+        passed = super().ask_stop_condition()
+        self.model.logger.record("charts/stop_check_passed", float(passed))
+        return passed
 
-    def _on_rollout_end(self) -> None:
-        if self._checkpoint_due:
-            self._checkpoint_due = False
-            self.save_checkpoint()
+    def progress_postfix(self) -> dict:
+        r = self.result
+        post = {"reward": f"{r.episode_rewards[-1]:.3g}", "avg": f"{r.average_rewards[-1]:.3g}"}
+        if r.evaluation_statistics:
+            post["eval"] = f"{r.evaluation_statistics[-1]:.3g}"
+        return post
 
     # ------------------------------------------------------------------ checkpoints
-    def save_checkpoint(self) -> pathlib.Path:
-        """Agent, replay buffer, history and counters, written so that a crash mid-write is harmless."""
-        d = self.checkpoint_dir
-        d.mkdir(parents=True, exist_ok=True)
-        self._last_checkpoint = time.perf_counter()
-        self.result.wall_time_s = self._wall0 + time.perf_counter() - self._t0
-        tmp = d / "tmp"
-        tmp.mkdir(exist_ok=True)
-        self.model.save(tmp / CHECKPOINT_FILES["agent"])
-        if getattr(self.model, "replay_buffer", None) is not None:
-            self.model.save_replay_buffer(tmp / CHECKPOINT_FILES["buffer"])
-        self.result.save(tmp / CHECKPOINT_FILES["result"])
-        state = {
-            "num_timesteps": int(self.model.num_timesteps),
-            "episodes": self.result.episodes,
-            "options": self.options.as_dict(),
+    def checkpoint_files(self) -> dict:
+        """Agent, replay buffer, history, and what a resumed run needs to go on as this one
+        would: the random generators, how the next episode begins, and the losses of the last
+        update (in the logger until the next step reads them)."""
+        model, result = self.model, self.result
+        env = model.get_env()
+        start = env.env_method("episode_start")[0] if env is not None and env.has_attr("episode_start") else None
+
+        def buffer(path):
+            if getattr(model, "replay_buffer", None) is not None:
+                model.save_replay_buffer(path)
+
+        def state(path):
+            record = {"num_timesteps": int(model.num_timesteps), "episodes": result.episodes, "options": self.options.as_dict()}
+            path.write_text(json.dumps(record, indent=1))
+
+        values = model.logger.name_to_value
+        extra = {"episode_start": start, "logged_losses": {k: float(values[k]) for k in LOSS_KEYS if k in values}}
+        names = CHECKPOINT_FILES
+        return {
+            names["agent"]: model.save,
+            names["buffer"]: buffer,
+            names["result"]: result.save,
+            names["rng"]: lambda path: path.write_bytes(pickle.dumps({"rng": rng_state(model), **extra})),
+            names["state"]: state,
         }
-        (tmp / CHECKPOINT_FILES["state"]).write_text(json.dumps(state, indent=1))
-        for name in CHECKPOINT_FILES.values():  # move into place: state.json last marks completion
-            if (tmp / name).exists() and name != CHECKPOINT_FILES["state"]:
-                (tmp / name).replace(d / name)
-        (tmp / CHECKPOINT_FILES["state"]).replace(d / CHECKPOINT_FILES["state"])
-        tmp.rmdir()
-        return d
 
 
 class CriticWarmup(BaseCallback):
@@ -229,9 +353,7 @@ class CriticWarmup(BaseCallback):
 
     def __init__(self, steps: int):
         super().__init__()
-        if int(steps) < 0:
-            raise ValueError(f"CriticWarmup needs a number of steps >= 0, got {steps!r}.")
-        self.steps = int(steps)
+        self.steps = integer(steps, "CriticWarmup's number of steps", minimum=0)
         self._delay = None
 
     def _on_training_start(self) -> None:

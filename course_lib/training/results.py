@@ -1,15 +1,30 @@
-"""What a training run leaves behind: the episode history, evaluations and losses."""
+"""What a training run leaves behind: the history, and how (and whether) it stopped.
+
+:class:`RunResult` holds what both training loops record, under one name each:
+``total_steps`` (environment steps), ``wall_time_s``, ``window`` (of the moving averages), the
+stop state (``stopped_by`` and ``stop_criterion``, for the code; ``stop_reason``, for people)
+and ``info``. :class:`TrainingResult` (episode by episode) and
+:class:`~course_lib.training.es_rl.ESResult` (generation by generation) extend it.
+"""
 
 from __future__ import annotations
 
 import json
 import math
 import pathlib
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, fields
 
 import numpy as np
 
-__all__ = ["JsonRecord", "TrainingResult", "moving_average"]
+__all__ = ["JsonRecord", "RunResult", "TrainingResult", "STOP_CAUSES", "moving_average"]
+
+#: Values of ``RunResult.stopped_by``: ``""`` (not stopped: running, or interrupted),
+#: ``"criterion"`` (the stop criterion was met), ``"condition"`` (the stop criterion was met and
+#: the stop condition held), ``"limit"`` (``max_episodes`` / ``max_generations`` reached) and
+#: ``"budget"`` (the step budget was used).
+STOP_CAUSES = ("", "criterion", "condition", "limit", "budget")
+
+CONDITION_HOLDS = " and the stop condition holds"  # ends a stop reason when a stop condition was asked
 
 
 def moving_average(values, window: int) -> list[float]:
@@ -54,6 +69,12 @@ class JsonRecord:
 
     @classmethod
     def from_dict(cls, data: dict):
+        if not isinstance(data, dict):
+            raise TypeError(f"A {cls._KIND} is a JSON object, got {type(data).__name__}.")
+        names = {f.name for f in fields(cls)}
+        unknown = set(data) - names
+        if unknown:
+            raise TypeError(f"unknown fields {sorted(unknown)} for a {cls._KIND}")
         return cls(**_restore(data))
 
     def save(self, path) -> pathlib.Path:
@@ -69,12 +90,83 @@ class JsonRecord:
             raise FileNotFoundError(f"No {cls._KIND} at {path}.")
         try:
             return cls.from_dict(json.loads(path.read_text()))
-        except (json.JSONDecodeError, TypeError) as exc:
+        except (json.JSONDecodeError, TypeError, ValueError) as exc:
             raise ValueError(f"{path} is not a {cls._KIND} file ({exc}).") from exc
 
 
+def _legacy_stop_state(reason: str) -> tuple[str, str]:
+    """``(stopped_by, stop_criterion)`` of a result written before those fields existed.
+
+    Files of earlier versions only kept the human-readable ``stop_reason``; this is the one place
+    that reads it back, and only for such files.
+    """
+    from .es_rl.options import ES_CRITERIA
+    from .options import CRITERIA
+
+    if not reason:
+        return "", ""
+    if reason.startswith("reached "):
+        return "limit", ""
+    if "step budget" in reason:
+        return "budget", ""
+    criterion = reason.split(" ", 1)[0]
+    if criterion in CRITERIA or criterion in ES_CRITERIA:
+        return ("condition" if reason.endswith(CONDITION_HOLDS) else "criterion"), criterion
+    return "", ""
+
+
 @dataclass
-class TrainingResult(JsonRecord):
+class RunResult(JsonRecord):
+    """What both training loops record (see the module docstring).
+
+    ``stopped_by`` is one of :data:`STOP_CAUSES`; ``stop_criterion`` names the criterion that
+    was met when ``stopped_by`` is ``"criterion"`` or ``"condition"``. A resumed run reads
+    these two fields to tell whether there is anything left to train.
+    """
+
+    window: int = 5
+    wall_time_s: float = 0.0
+    stop_reason: str = ""
+    stopped_by: str = ""
+    stop_criterion: str = ""
+    info: dict = field(default_factory=dict)
+
+    def __post_init__(self):
+        if self.stopped_by not in STOP_CAUSES:
+            raise ValueError(f"stopped_by must be one of {STOP_CAUSES}, got {self.stopped_by!r}.")
+
+    @classmethod
+    def from_dict(cls, data: dict):
+        if isinstance(data, dict) and "stopped_by" not in data:  # written before the stop state was a field
+            stopped_by, criterion = _legacy_stop_state(data.get("stop_reason", ""))
+            data = {**data, "stopped_by": stopped_by, "stop_criterion": criterion}
+        return super().from_dict(data)
+
+    # -------------------------------------------------------------- the stop state
+    def criterion_value(self, criterion: str) -> float | None:
+        """The current value of a stop or save criterion (``None``: not measurable yet)."""
+        raise NotImplementedError
+
+    def record_stop(self, stopped_by: str, reason: str, criterion: str = "") -> None:
+        if stopped_by not in STOP_CAUSES[1:]:
+            raise ValueError(f"stopped_by must be one of {STOP_CAUSES[1:]}, got {stopped_by!r}.")
+        self.stopped_by, self.stop_reason, self.stop_criterion = stopped_by, reason, criterion
+
+    def clear_stop(self) -> None:
+        """Training goes on: forget how the last run stopped."""
+        self.stopped_by = self.stop_reason = self.stop_criterion = ""
+
+    def stopped_on_criterion(self, criterion: str, with_condition: bool) -> bool:
+        """Did the run stop because ``criterion`` was met (and, ``with_condition``, because a stop
+        condition held as well)? A run that stopped on the criterion alone goes on when resumed
+        with a stop condition."""
+        if self.stop_criterion != criterion:
+            return False
+        return self.stopped_by == "condition" if with_condition else self.stopped_by in ("criterion", "condition")
+
+
+@dataclass
+class TrainingResult(RunResult):
     """Training history, in the words of the original's training statistics.
 
     Per episode: ``episode_rewards``, ``episode_steps``, ``average_rewards`` and
@@ -82,10 +174,10 @@ class TrainingResult(JsonRecord):
     and the mean actor and critic losses over the episode's updates (``actor_losses``,
     ``critic_losses``; NaN before learning starts). Per evaluation: ``evaluation_episodes``
     (the training episode after which it ran), ``evaluation_statistics`` and
-    ``evaluation_returns`` (each greedy episode's return).
+    ``evaluation_returns`` (each greedy episode's return). ``total_steps`` is the environment
+    steps by the end of the last episode.
     """
 
-    window: int = 5
     episode_rewards: list[float] = field(default_factory=list)
     episode_steps: list[int] = field(default_factory=list)
     average_rewards: list[float] = field(default_factory=list)
@@ -96,9 +188,6 @@ class TrainingResult(JsonRecord):
     evaluation_episodes: list[int] = field(default_factory=list)
     evaluation_statistics: list[float] = field(default_factory=list)
     evaluation_returns: list[list[float]] = field(default_factory=list)
-    wall_time_s: float = 0.0
-    stop_reason: str = ""
-    info: dict = field(default_factory=dict)
     _KIND = "training result"
 
     # -------------------------------------------------------------- recording
@@ -129,6 +218,27 @@ class TrainingResult(JsonRecord):
     @property
     def best_evaluation(self) -> float | None:
         return max(self.evaluation_statistics) if self.evaluation_statistics else None
+
+    def criterion_value(self, criterion: str) -> float | None:
+        """The current value of a :data:`~course_lib.training.options.CRITERIA` criterion.
+
+        ``None`` when it cannot be measured yet (no evaluation run, no episode finished).
+        """
+        if criterion == "None" or not self.episode_rewards:
+            return None
+        if criterion == "AverageReward":
+            return self.average_rewards[-1]
+        if criterion == "AverageSteps":
+            return self.average_steps[-1]
+        if criterion == "EpisodeReward":
+            return self.episode_rewards[-1]
+        if criterion == "GlobalStepCount":
+            return float(self.total_steps)
+        if criterion == "EpisodeCount":
+            return float(self.episodes)
+        if criterion == "EvaluationStatistic":
+            return self.evaluation_statistics[-1] if self.evaluation_statistics else None
+        raise ValueError(f"Unknown criterion {criterion!r}.")
 
     def summary(self) -> str:
         if not self.episodes:

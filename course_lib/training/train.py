@@ -6,32 +6,43 @@ import dataclasses
 import json
 import os
 import pathlib
+import pickle
 
 import gymnasium as gym
 from gymnasium.wrappers import TimeLimit
 from stable_baselines3.common.vec_env import DummyVecEnv
 
-from .callbacks import CHECKPOINT_FILES, TrainingMonitor
+from .callbacks import TrainingMonitor
+from .checkpoints import CHECKPOINT_FILES, CheckpointError, ReplayableReset, checkpoint_exists, restore_agent, set_rng_state
 from .options import Evaluator, TrainingOptions
 from .results import TrainingResult
 
-__all__ = ["train", "short_mode", "SHORT_MODE_STEPS", "checkpoint_exists"]
+__all__ = ["train", "is_short_mode", "short_mode", "resolve_short", "SHORT_MODE_STEPS", "CheckpointError", "checkpoint_exists"]
 
-#: Environment steps that training runs in short mode (``COURSE_SHORT=1``).
+#: Environment steps that training runs in short mode.
 SHORT_MODE_STEPS = 300
 
 
-def short_mode() -> bool:
-    """True when ``COURSE_SHORT=1`` is set: notebooks and ``train`` run tiny budgets."""
+def is_short_mode() -> bool:
+    """True when ``COURSE_SHORT=1`` is set: notebooks and the training calls run tiny budgets.
+
+    Read at the edges (notebooks, the command line, the training calls' ``short=None``); the
+    library's internals are given the answer.
+    """
     return os.environ.get("COURSE_SHORT", "").strip().lower() in ("1", "true", "yes", "on")
 
 
-class CheckpointError(RuntimeError):
-    """A checkpoint to resume from is missing a piece or cannot be read."""
+#: The same as :func:`is_short_mode` (the name the lessons and notebooks use).
+short_mode = is_short_mode
 
 
-def checkpoint_exists(checkpoint_dir) -> bool:
-    return checkpoint_dir is not None and (pathlib.Path(checkpoint_dir) / CHECKPOINT_FILES["state"]).is_file()
+def resolve_short(short: bool | None) -> bool:
+    """``short`` as given, or :func:`is_short_mode` for ``None``."""
+    if short is None:
+        return is_short_mode()
+    if not isinstance(short, bool):
+        raise TypeError(f"short must be True, False or None (read COURSE_SHORT), got {short!r}.")
+    return short
 
 
 def _base_env(agent) -> gym.Env:
@@ -40,7 +51,8 @@ def _base_env(agent) -> gym.Env:
         raise ValueError("The agent has no environment; pass env=... to train.")
     if not isinstance(venv, DummyVecEnv) or venv.num_envs != 1:
         raise ValueError("train() drives a single environment (DummyVecEnv with one env).")
-    return venv.envs[0]
+    env = venv.envs[0]
+    return env.env if isinstance(env, ReplayableReset) else env  # from an earlier train() call
 
 
 def _make_eval_env(env: gym.Env) -> gym.Env:
@@ -50,34 +62,28 @@ def _make_eval_env(env: gym.Env) -> gym.Env:
     return gym.make(spec.id, **(spec.kwargs or {}))
 
 
-def _load_checkpoint(agent, checkpoint_dir: pathlib.Path) -> TrainingResult:
-    """Restore ``agent`` in place from a checkpoint: weights, optimiser and noise states,
-    counters, replay buffer; return the recorded history."""
-    from ..agents.builders import configure_loaded
-
+def _restore_checkpoint(agent, checkpoint_dir: pathlib.Path) -> tuple[TrainingResult, dict]:
+    """Restore ``agent`` in place from a checkpoint (networks, optimiser states, counters,
+    replay buffer, random generators and how the next episode begins); return the history and
+    the losses the monitor is to read first."""
     files = {k: checkpoint_dir / v for k, v in CHECKPOINT_FILES.items()}
     try:
-        state = json.loads(files["state"].read_text())
-        loaded = type(agent).load(files["agent"], env=agent.get_env(), device=agent.device)
-    except Exception as exc:  # a truncated zip, edited JSON, a file of another agent: SB3 raises several kinds
-        raise CheckpointError(
-            f"The checkpoint in {checkpoint_dir} cannot be read ({type(exc).__name__}: {exc}). It was probably "
-            "cut short when training was interrupted while writing it. Delete the folder to train afresh, "
-            "or train without --resume into another --run-dir."
-        ) from exc
-    agent.__dict__.update(loaded.__dict__)
-    configure_loaded(
-        agent,
-        getattr(agent, "gradient_threshold", 1.0),
-        getattr(agent, "actor_learning_rate", None),
-        getattr(agent, "critic_learning_rate", None),
+        json.loads(files["state"].read_text())
+        result = TrainingResult.load(files["result"])
+        extra = pickle.loads(files["rng"].read_bytes()) if files["rng"].is_file() else None
+    except (OSError, ValueError, pickle.UnpicklingError, EOFError) as exc:
+        from .checkpoints import unreadable
+
+        raise unreadable(checkpoint_dir, exc) from exc
+    restore_agent(
+        agent, files["agent"], files["buffer"] if files["buffer"].exists() and hasattr(agent, "load_replay_buffer") else None
     )
-    if files["buffer"].exists() and hasattr(agent, "load_replay_buffer"):
-        agent.load_replay_buffer(files["buffer"])
-    agent.num_timesteps = int(state["num_timesteps"])
-    agent._episode_num = int(state["episodes"])
-    agent._last_obs = None  # start a fresh episode: the interrupted one was never recorded
-    return TrainingResult.load(files["result"])
+    if extra is not None:  # checkpoints of earlier versions kept neither: the run goes on from the process's own
+        set_rng_state(agent, extra["rng"])
+        env = agent.get_env()
+        if extra.get("episode_start") is not None and env.has_attr("replay_start"):
+            env.env_method("replay_start", extra["episode_start"])
+    return result, (extra or {}).get("logged_losses", {})
 
 
 def train(
@@ -92,6 +98,7 @@ def train(
     progress_bar: bool = True,
     callbacks=(),
     stop_condition=None,
+    short: bool | None = None,
 ) -> TrainingResult:
     """Train an SB3 off-policy agent in place with the original's options.
 
@@ -105,57 +112,79 @@ def train(
     evaluator : Evaluator, optional
         Greedy evaluation during training, on ``eval_env`` (default: a fresh copy of ``env``).
     checkpoint_dir : path, optional
-        Where checkpoints (agent, replay buffer, history) are written as training goes.
+        Where checkpoints (agent, replay buffer, history, random generators) are written as
+        training goes (see :class:`~course_lib.training.callbacks.RunMonitor`).
     resume : bool
-        Continue from the checkpoint in ``checkpoint_dir``: experience, counters and history
-        are restored and the remaining episode budget is trained.
+        Continue from the checkpoint in ``checkpoint_dir``: experience, counters, history and
+        random generators are restored and the remaining episode budget is trained. A run that
+        was interrupted continues from its last checkpoint as the uninterrupted run did (the
+        same numbers), when the env's reset depends only on its random generator, seed and
+        options (checkpoints are written between two episodes, after the agent's update). A run
+        that had *finished* and is resumed with a larger budget goes on from where it stopped:
+        a run given that budget from the start would have made one more update after the last
+        step of the first part, so its numbers differ from there on.
     progress_bar : bool
         Show a progress bar over episodes.
+    callbacks : sequence of SB3 callbacks
+        Run beside the training monitor.
     stop_condition : callable, optional
         ``stop_condition(agent) -> (bool, report)``, asked each time the stop criterion is met:
         training stops only if it returns True (for example "and the lesson's bar holds"), and
         every answer is kept in ``result.info["stop_checks"]``.
+    short : bool, optional
+        Short mode: the budget is cut to about :data:`SHORT_MODE_STEPS` environment steps
+        (episodes of at most that many steps) and one greedy evaluation episode at the end;
+        nothing else changes. ``None`` (the default) reads ``COURSE_SHORT`` (:func:`is_short_mode`).
 
     Returns
     -------
     TrainingResult
         The history (see :class:`TrainingResult`); ``result.plot()`` draws the progress figure.
 
-    In short mode (``COURSE_SHORT=1``) the budget is cut to about :data:`SHORT_MODE_STEPS`
-    environment steps (episodes of at most that many steps) and one greedy evaluation episode
-    at the end; nothing else changes.
+    A fresh agent (no step taken yet) starts its first episode from the agent's seed, as SB3
+    does for the env the agent was built on.
     """
-    options = options or TrainingOptions()
+    short = resolve_short(short)
+    options = TrainingOptions() if options is None else options
+    if not isinstance(options, TrainingOptions):
+        raise TypeError(f"options must be a TrainingOptions, got {type(options).__name__}.")
+    if evaluator is not None and not isinstance(evaluator, Evaluator):
+        raise TypeError(f"evaluator must be an Evaluator or None, got {type(evaluator).__name__}.")
+    if resume and not checkpoint_dir:
+        raise ValueError("resume=True needs the checkpoint_dir to resume from.")
     if env is not None:
         agent.set_env(env)
     base = _base_env(agent)
     limit = options.max_steps_per_episode
     env_limit = getattr(base.spec, "max_episode_steps", None) if base.spec else None
-    if env_limit is None or env_limit > limit:
-        agent.set_env(TimeLimit(base, max_episode_steps=limit))
-    result = TrainingResult(window=options.score_averaging_window_length)
-    checkpoint_dir = pathlib.Path(checkpoint_dir) if checkpoint_dir else None
-    if resume:
-        if not checkpoint_exists(checkpoint_dir):
-            raise FileNotFoundError(f"Nothing to resume: no checkpoint in {checkpoint_dir}. Train without --resume first.")
-        result = _load_checkpoint(agent, checkpoint_dir)
     max_episodes = options.max_episodes
     step_budget = None
-    if short_mode():
+    if short:
         # about SHORT_MODE_STEPS steps in all (episodes of at most that many), then one greedy episode
         limit = min(limit, env_limit or limit, SHORT_MODE_STEPS)
-        agent.set_env(TimeLimit(base, max_episode_steps=limit))
         step_budget = SHORT_MODE_STEPS
         options = dataclasses.replace(options, max_steps_per_episode=limit)
         if evaluator is not None:
             evaluator = dataclasses.replace(evaluator, evaluation_frequency=10**9, num_episodes=1)
+    checkpoint_dir = pathlib.Path(checkpoint_dir) if checkpoint_dir else None
+    wrapped = base
+    if env_limit is None or env_limit > limit:
+        wrapped = TimeLimit(wrapped, max_episode_steps=limit)
+    if checkpoint_dir is not None:
+        wrapped = ReplayableReset(wrapped)
+    if wrapped is not base:
+        agent.set_env(wrapped)
+        if not resume and agent.num_timesteps == 0 and agent.seed is not None:
+            agent.get_env().seed(agent.seed)  # as SB3 seeds the env an agent is built on
+    result, logged_losses = TrainingResult(window=options.score_averaging_window_length), {}
+    if resume:
+        if not checkpoint_exists(checkpoint_dir):
+            raise FileNotFoundError(f"Nothing to resume: no checkpoint in {checkpoint_dir}. Train without --resume first.")
+        result, logged_losses = _restore_checkpoint(agent, checkpoint_dir)
     remaining = max_episodes - result.episodes
-    stopped = result.stop_reason.startswith(options.stop_training_criteria + " ")
-    if stop_condition is not None:  # a run stopped on the criterion alone goes on until the condition holds
-        stopped = stopped and result.stop_reason.endswith("and the stop condition holds")
-    if remaining <= 0 or stopped:
+    if remaining <= 0 or result.stopped_on_criterion(options.stop_training_criteria, stop_condition is not None):
         return result
-    result.stop_reason = ""
+    result.clear_stop()
     if evaluator is not None and eval_env is None:
         eval_env = _make_eval_env(base)
     monitor = TrainingMonitor(
@@ -168,6 +197,7 @@ def train(
         max_episodes,
         max_total_steps=step_budget,
         stop_condition=stop_condition,
+        logged_losses=logged_losses,
     )
     agent.learn(
         total_timesteps=remaining * limit if step_budget is None else step_budget + limit,  # the last episode may finish
@@ -175,7 +205,7 @@ def train(
         reset_num_timesteps=not resume,
         log_interval=None,
     )
-    if not result.stop_reason:
-        result.stop_reason = f"step budget used ({agent.num_timesteps} steps)"
-    result.info.setdefault("short_mode", short_mode())
+    if not result.stopped_by:
+        result.record_stop("budget", f"step budget used ({agent.num_timesteps} steps)")
+    result.info.setdefault("short_mode", short)
     return result

@@ -14,6 +14,7 @@ __all__ = [
     "plot_losses",
     "plot_reward_breakdown",
     "plot_gait",
+    "plot_es_fitness",
     "plot_es_progress",
     "plot_cumulative_reward",
     "plot_learning_curves",
@@ -373,6 +374,29 @@ _BIPED_TERMS = (
     ("alive_bonus", "alive bonus 25 Ts/Tf", "tab:blue"),
     ("control_penalty", "control penalty -0.02 sum u^2", "tab:purple"),
 )
+
+
+def plot_es_fitness(result, ax=None, title: str | None = None):
+    """An evolution-strategy run's fitness, generation by generation (what :meth:`ESResult.plot`
+    draws): best, mean and elite-mean fitness, the moving average of the generation reward, and
+    the TD3 actor's fitness.
+
+    ``result`` is a :class:`~course_lib.training.ESResult`.
+    """
+    fig, ax = _axes(ax)
+    x = np.arange(1, result.num_generations + 1)
+    if result.generations:
+        ax.plot(x, result.mean_fitnesses, color="tab:blue", alpha=0.5, lw=1, label="population mean")
+        ax.plot(x, result.elite_mean_fitnesses, color="tab:green", lw=1.2, label="elite mean")
+        ax.plot(x, result.best_fitnesses, "o-", color="tab:blue", ms=3, lw=1, label="generation reward (best)")
+        ax.plot(x, result.average_rewards, color="tab:orange", lw=2, label=f"average reward ({result.window} generations)")
+        ax.plot(x, result.column("rl_actor_fitness"), "x", color="tab:red", ms=4, label="TD3 actor")
+    ax.set_xlabel("generation")
+    ax.set_ylabel("fitness (episode reward)")
+    ax.grid(True, alpha=0.3)
+    ax.legend(loc="best", fontsize="small")
+    ax.set_title(title or f"Evolution strategy: {result.summary().split(';')[0]}")
+    return fig
 
 
 def plot_es_progress(result, title: str | None = None):

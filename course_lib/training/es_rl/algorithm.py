@@ -1,0 +1,301 @@
+"""ES-TD3 as an SB3 algorithm: :class:`ESTD3`, a TD3 whose ``learn()`` runs generations.
+
+As in CEM-RL's SB3 implementation (``class CEMRL(TD3)`` overriding ``learn``), SB3 keeps what it
+owns: ``learn`` starts with SB3's ``_setup_learn`` (logger, counters, callbacks), counts every
+evaluation step in ``num_timesteps``, fills the agent's own replay buffer and trains with
+TD3's own ``train``; callbacks see each generation through ``on_rollout_start`` and ``on_step``
+(the generation's record is ``locals["record"]``). Where the search stands (the distribution,
+its random generator, the best actor) is a :class:`SearchState`, kept apart from the networks.
+
+A TD3 (or DDPG) agent built by :func:`course_lib.agents.build_agent` trains as an ESTD3 inside
+:func:`as_es_td3`, which is how :func:`~course_lib.training.es_rl.train_es` trains it in place.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from stable_baselines3 import TD3
+
+from ..parallel import make_env_fn, make_evaluator
+from .cem import DiagonalCEM
+from .options import RETURNED_POLICIES, ESTrainingOptions
+from .problem import actor_vector, episode_seeds, improve_half, initial_variance, store_transitions
+
+__all__ = ["ESTD3", "SearchState", "as_es_td3", "step_budget"]
+
+
+def step_budget(options: ESTrainingOptions) -> int:
+    """Environment steps that ``max_generations`` generations take at most."""
+    o = options
+    return o.max_generations * (o.population_size + 1) * o.evaluations_per_individual * o.max_steps_per_episode
+
+
+@dataclass
+class SearchState:
+    """Where the evolution strategy stands: the distribution (``cem``), the generator it samples
+    from (``rng``, from ``base_seed``), the generations run and the fittest actor so far."""
+
+    base_seed: int
+    rng: np.random.Generator
+    cem: DiagonalCEM
+    generation: int = 0
+    best_parameters: np.ndarray | None = None
+    best_fitness: float = -math.inf
+
+    @classmethod
+    def start(cls, agent, options: ESTrainingOptions) -> SearchState:
+        """A fresh search around ``agent``'s actor; seeds the agent (``agent.set_random_seed``)."""
+        seed = options.seed if options.seed is not None else getattr(agent, "seed", None)
+        if seed is None:
+            seed = int(np.random.SeedSequence().entropy % 2**32)
+        seed = int(seed)
+        # Seed python/numpy/torch (SB3's replay sampling and target noise), as SB3 does at construction.
+        agent.set_random_seed(seed)
+        rng = np.random.default_rng(np.random.SeedSequence([seed, 1]))
+        mean = actor_vector(agent).astype(np.float64)
+        variance = initial_variance(agent.actor, options.initial_standard_deviation, options.initial_standard_deviation_bias)
+        cem = DiagonalCEM(
+            mean,
+            variance,
+            options.elite_size,
+            options.population_update_method,
+            options.damping,
+            options.damping_limit,
+            options.damping_decay,
+        )
+        return cls(seed, rng, cem, 0, mean.astype(np.float32), -math.inf)
+
+    def policy_parameters(self, which: str) -> np.ndarray:
+        """The parameters of ``"BestPolicy"`` or ``"MeanPolicy"`` (float32)."""
+        if which not in RETURNED_POLICIES:
+            raise ValueError(f"which must be one of {RETURNED_POLICIES}, got {which!r}.")
+        return self.best_parameters.copy() if which == "BestPolicy" else self.cem.mean.astype(np.float32)
+
+    # ------------------------------------------------------------------ checkpoints
+    def state_dict(self) -> dict:
+        return {
+            "base_seed": self.base_seed,
+            "rng": self.rng.bit_generator.state,
+            "cem": self.cem.state_dict(),
+            "generation": self.generation,
+            "best_parameters": self.best_parameters,
+            "best_fitness": self.best_fitness,
+        }
+
+    @classmethod
+    def from_state_dict(cls, state: dict, agent, options: ESTrainingOptions) -> SearchState:
+        """The search saved by :meth:`state_dict` (or, in checkpoints of earlier versions, the
+        same entries with the distribution's ``mean``, ``variance`` and ``damping`` at the top)."""
+        cem_state = state["cem"] if "cem" in state else {k: state[k] for k in ("mean", "variance", "damping")}
+        mean = np.asarray(cem_state["mean"], dtype=np.float64)
+        cem = DiagonalCEM(
+            mean,
+            np.asarray(cem_state["variance"], dtype=np.float64),
+            options.elite_size,
+            options.population_update_method,
+            float(cem_state["damping"]),
+            options.damping_limit,
+            options.damping_decay,
+        )
+        n = int(sum(p.numel() for p in agent.actor.parameters()))
+        if cem.dimension != n:
+            raise ValueError(f"The saved search is over {cem.dimension} parameters; this agent's actor has {n}.")
+        rng = np.random.default_rng()
+        rng.bit_generator.state = state["rng"]
+        best = np.asarray(state["best_parameters"], dtype=np.float32)
+        return cls(int(state["base_seed"]), rng, cem, int(state["generation"]), best, float(state["best_fitness"]))
+
+
+#: What an ESTD3 adds to a TD3's attributes (none of it goes into ``save``'s zip).
+_ES_ATTRIBUTES = ("es_options", "env_fn", "search")
+
+
+class ESTD3(TD3):
+    """TD3 trained by the evolution strategy (ES-RL, after CEM-RL); see :mod:`course_lib.training.es_rl`.
+
+    Parameters
+    ----------
+    policy, env, **kwargs
+        As for SB3's ``TD3``.
+    es_options : ESTrainingOptions
+        The generations' options (``max_generations`` bounds ``learn``).
+    env_fn : str or callable
+        A gym env id or a zero-argument callable that makes the env; each evaluation worker
+        builds its own.
+
+    ``learn()`` continues the search in ``search`` (a :class:`SearchState`), starting one
+    (:meth:`start_search`) when there is none. ``agent.save`` saves the TD3 agent alone (a zip
+    that ``TD3.load`` reads); the search goes into the evolution strategy's checkpoints.
+    """
+
+    def __init__(self, policy, env, *, es_options: ESTrainingOptions | None = None, env_fn=None, **kwargs):
+        super().__init__(policy, env, **kwargs)
+        self._attach(es_options, env_fn, None)
+
+    def _attach(self, es_options, env_fn, search) -> None:
+        es_options = ESTrainingOptions() if es_options is None else es_options
+        if not isinstance(es_options, ESTrainingOptions):
+            raise TypeError(f"es_options must be an ESTrainingOptions, got {type(es_options).__name__}.")
+        self.es_options = es_options
+        self.env_fn = make_env_fn(env_fn) if env_fn is not None else None
+        self.search = search
+
+    def _excluded_save_params(self) -> list[str]:
+        return [*super()._excluded_save_params(), *_ES_ATTRIBUTES]
+
+    def start_search(self) -> SearchState:
+        """Start the search afresh around the actor's parameters (and seed the agent)."""
+        self.search = SearchState.start(self, self.es_options)
+        return self.search
+
+    # ------------------------------------------------------------------ the loop
+    def learn(
+        self,
+        total_timesteps: int | None = None,
+        callback=None,
+        log_interval: int | None = None,
+        tb_log_name: str = "ES-TD3",
+        reset_num_timesteps: bool = True,
+        progress_bar: bool = False,
+    ) -> ESTD3:
+        """Run generations until ``es_options.max_generations``, ``total_timesteps`` environment
+        steps (default: what the remaining generations take at most) or a callback's ``on_step``
+        returning False. ``log_interval`` is not used: the logger is written once a generation."""
+        opts = self.es_options
+        if self.env_fn is None:
+            raise ValueError("ESTD3 needs env_fn (a gym env id or a callable that makes the env) to evaluate actors.")
+        if self.search is None:
+            self.start_search()
+        if self.env is None:
+            self.set_env(self.env_fn())
+        if total_timesteps is None:
+            total_timesteps = max(1, step_budget(opts) - (0 if reset_num_timesteps else self.num_timesteps))
+        total_timesteps, callback = self._setup_learn(total_timesteps, callback, reset_num_timesteps, tb_log_name, progress_bar)
+        callback.on_training_start(locals(), globals())
+        evaluator = make_evaluator(
+            opts.parallel_backend,
+            self.env_fn,
+            self.actor,
+            opts.max_steps_per_episode,
+            opts.num_workers,
+            opts.mp_context,
+            n_tasks=opts.population_size + 1,
+            address=opts.ray_address,
+        )
+        try:
+            while self.search.generation < opts.max_generations and self.num_timesteps < total_timesteps:
+                callback.on_rollout_start()
+                record = self.run_generation(evaluator)  # noqa: F841  (callbacks read it from locals)
+                callback.update_locals(locals())
+                go_on = callback.on_step()
+                self.logger.dump(step=self.num_timesteps)
+                if not go_on:
+                    break
+        finally:
+            evaluator.close()
+        callback.on_training_end()
+        return self
+
+    def run_generation(self, evaluator) -> dict:
+        """One generation: sample, evaluate (filling the buffer), update the distribution from
+        the elite, train the TD3 agent; returns the generation's record (and logs ``es/*``)."""
+        search, opts = self.search, self.es_options
+        P = opts.population_size
+        population = search.cem.ask(P, search.rng)
+        if opts.population_actor_steps:
+            population = improve_half(self, population, opts.population_actor_steps)
+        candidates = np.vstack([population, actor_vector(self)[None]])
+        seeds = episode_seeds(search.base_seed, search.generation, len(candidates), opts.evaluations_per_individual)
+        results = evaluator.evaluate(candidates, seeds)
+        fitness = np.array([np.mean(r) for r, _ in results], dtype=np.float64)
+        steps, episodes = store_transitions(self, results)
+        self.num_timesteps += steps
+        self._episode_num += episodes
+
+        pool = len(candidates) if opts.inject_rl_actor else P
+        order = search.cem.tell(candidates[:pool], fitness[:pool])
+        best = int(np.argmax(fitness[:pool]))
+        if fitness[best] > search.best_fitness:
+            search.best_fitness = float(fitness[best])
+            search.best_parameters = candidates[best].copy()
+
+        grad_steps, critic_loss, actor_loss = self._train_on_buffer(steps)
+        search.generation += 1
+        record = {
+            "generation": search.generation,
+            "best_fitness": float(fitness[best]),
+            "mean_fitness": float(fitness[:P].mean()),
+            "elite_mean_fitness": float(fitness[order].mean()),
+            "rl_actor_fitness": float(fitness[P]),
+            "rl_actor_in_elite": bool(opts.inject_rl_actor and P in order),
+            "mean_std": float(search.cem.std.mean()),
+            "damping": float(search.cem.last_damping),
+            "critic_loss": critic_loss,
+            "actor_loss": actor_loss,
+            "gradient_steps": int(grad_steps),
+            "env_steps": int(steps),
+            "fitness": [float(f) for f in fitness],
+        }
+        for key in ("best_fitness", "mean_fitness", "elite_mean_fitness", "rl_actor_fitness", "mean_std"):
+            self.logger.record(f"es/{key}", record[key])
+        self.logger.record("es/generation", record["generation"])
+        return record
+
+    def _train_on_buffer(self, new_steps: int) -> tuple[int, float, float]:
+        """TD3's own update (critics, delayed actor, targets) for ``train_epochs`` epochs on the
+        shared buffer; returns ``(gradient steps, critic loss, actor loss)``."""
+        opts = self.es_options
+        batch = int(self.batch_size)
+        if opts.train_epochs == 0 or self.replay_buffer.size() < max(batch, int(self.learning_starts)):
+            return 0, math.nan, math.nan
+        per_epoch = opts.gradient_steps_per_epoch or max(1, math.ceil(new_steps / batch))
+        n = opts.train_epochs * per_epoch
+        self._update_current_progress_remaining(self.num_timesteps, self._total_timesteps)  # the learning-rate schedule
+        self.train(gradient_steps=n, batch_size=batch)
+        self.policy.set_training_mode(False)
+        values = self.logger.name_to_value
+        critic = float(values["train/critic_loss"]) if "train/critic_loss" in values else math.nan
+        actor = float(values["train/actor_loss"]) if "train/actor_loss" in values else math.nan
+        return n, critic, actor
+
+
+_ES_CLASSES: dict[type, type] = {TD3: ESTD3}
+
+
+def _es_class(cls: type) -> type:
+    """ESTD3, or for a subclass of TD3 (SB3's DDPG, say) the ESTD3 of that class."""
+    if cls not in _ES_CLASSES:
+        _ES_CLASSES[cls] = type(f"ES{cls.__name__}", (ESTD3, cls), {"__module__": __name__})
+    return _ES_CLASSES[cls]
+
+
+@contextlib.contextmanager
+def as_es_td3(agent, es_options: ESTrainingOptions, env_fn, search: SearchState | None = None):
+    """``agent`` (an SB3 TD3 or DDPG) as an :class:`ESTD3` inside the block, in place.
+
+    The agent keeps everything it is (networks, optimisers, replay buffer, counters, logger):
+    for the block its class is the ESTD3 of its class, with ``es_options``, ``env_fn`` and
+    ``search`` attached; afterwards its class is put back and those attributes are removed.
+    Changing the class, not copying the agent, is what lets a caller's agent be trained by
+    ESTD3's ``learn`` as SB3 trains any algorithm, in place. An ESTD3 is used as it is (with the
+    given options, env factory and search).
+    """
+    if not isinstance(agent, TD3):
+        raise TypeError(f"The evolution strategy trains an SB3 TD3 or DDPG agent, got {type(agent).__name__}.")
+    if isinstance(agent, ESTD3):
+        agent._attach(es_options, env_fn, search)
+        yield agent
+        return
+    cls = type(agent)
+    agent.__class__ = _es_class(cls)
+    try:
+        agent._attach(es_options, env_fn, search)
+        yield agent
+    finally:
+        for name in _ES_ATTRIBUTES:
+            agent.__dict__.pop(name, None)
+        agent.__class__ = cls
