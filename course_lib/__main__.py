@@ -217,7 +217,7 @@ def cmd_train(args) -> int:
             "seed": args.seed,
             "episodes": getattr(result, "episodes", None),
             "generations": getattr(result, "num_generations", None),
-            "steps": getattr(result, "total_steps", getattr(result, "total_env_steps", None)),
+            "steps": result.total_steps,
             "wall_time_s": round(result.wall_time_s, 1),
             "wall_time_this_run_s": round(wall, 1),
             "stop_reason": result.stop_reason,
@@ -337,7 +337,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("baseline", help="train the plain-TD3 baseline of an ES-TD3 lesson for a step budget")
     common(p)
-    p.add_argument("--steps", type=int, required=True, help="environment steps (use the ES run's total_env_steps)")
+    p.add_argument("--steps", type=int, required=True, help="environment steps (use the ES run's total_steps)")
     p.add_argument("--run-dir", help="checkpoint directory (default runs/<lesson>_td3_baseline_seed<seed>)")
     p.add_argument("--resume", action="store_true", help="continue from the last checkpoint in the run directory")
     p.add_argument("--output", help="where to write the history JSON (default <run-dir>/final.result.json)")

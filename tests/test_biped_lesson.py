@@ -98,7 +98,7 @@ def _tiny_results():
                 "rl_actor_in_elite": g == 3,
                 "mean_std": 0.25 / g,
                 "damping": 1e-3,
-                "total_env_steps": steps,
+                "total_steps": steps,
             }
         )
     td3 = TrainingResult(window=2)
@@ -151,6 +151,6 @@ def test_shipped_comparison_logs_share_a_budget():
     assert curves["ES-TD3"].generations and curves["TD3"].episode_rewards
     at = biped.compare_at_budget(curves)
     td3_total = curves["TD3"].total_steps_at_episode[-1]
-    assert at["budget"] == min(td3_total, curves["ES-TD3"].total_env_steps)
+    assert at["budget"] == min(td3_total, curves["ES-TD3"].total_steps)
     assert at["budget"] >= 50_000  # a real budget, not a token one
     assert curves["TD3"].info["command"].startswith("python -m course_lib baseline biped --seed 0 --steps ")

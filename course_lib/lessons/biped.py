@@ -260,7 +260,7 @@ def compare_at_budget(curves: dict, budget: int | None = None) -> dict:
 
     def series(r):  # env steps by the end of each generation or episode, its reward, the moving average
         if hasattr(r, "generations"):
-            return r.column("total_env_steps"), r.best_fitnesses, r.average_rewards
+            return r.column("total_steps"), r.best_fitnesses, r.average_rewards
         return r.total_steps_at_episode, r.episode_rewards, r.average_rewards
 
     runs = {label: series(r) for label, r in curves.items()}

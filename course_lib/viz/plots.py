@@ -466,7 +466,7 @@ def plot_learning_curves(results, ax=None, title: str | None = None):
     ``results`` maps a label to an :class:`~course_lib.training.ESResult` or a
     :class:`~course_lib.training.TrainingResult`. An evolution-strategy run is drawn as its
     generation reward (the best fitness of each generation, markers) and its moving average,
-    at the env steps used by the end of that generation (``total_env_steps``); a gradient run
+    at the env steps used by the end of that generation (``total_steps``); a gradient run
     as its episode rewards (faint), their moving average and, if any, its evaluation
     statistic, at the env steps by the end of each episode (``total_steps_at_episode``).
     Both count every step taken in the environment, so the x-axis compares the same budget.
@@ -476,7 +476,7 @@ def plot_learning_curves(results, ax=None, title: str | None = None):
     for i, (label, result) in enumerate(dict(results).items()):
         colour = f"C{i}"
         if hasattr(result, "generations"):  # ESResult
-            x = np.asarray(result.column("total_env_steps"), dtype=float)
+            x = np.asarray(result.column("total_steps"), dtype=float)
             ax.plot(x, result.best_fitnesses, "o", color=colour, ms=3.5, alpha=0.6, label=f"{label}: generation reward (best)")
             ax.plot(x, result.average_rewards, color=colour, lw=2, label=f"{label}: average ({result.window} generations)")
         elif hasattr(result, "total_steps_at_episode"):  # TrainingResult
