@@ -3,9 +3,10 @@
 For each lesson in :data:`course_lib.lessons.LESSONS` this measures, in one run:
 
 1. **Environment steps per second** of the lesson's environment (``gym.make(env_id)`` through
-   the lesson's ``make_env``) under random valid actions, resetting at episode end, beside the
-   raw simulation of the same model with the same actions and resets (``integrate_tank`` for
-   the water tank, ``mujoco.mj_step`` for the same simulated time for MuJoCo lessons).
+   the lesson's ``make_env``, and its ``env.unwrapped``) under random valid actions, resetting at
+   episode end, beside the raw simulation of the same model replaying the env's controls from
+   the env's episode starts (``mujoco.mj_step(model, data, nstep=frame_skip)`` per env step for
+   MuJoCo lessons, ``integrate_tank`` for the water tank).
 2. **Training steps per second** of the course's agent (``course_lib.training.train`` on
    ``build_agent``) beside stock SB3 with the same hyperparameters, and the course's agent at
    one and two torch threads.
@@ -15,6 +16,7 @@ repository root::
 
     python benchmarks/bench.py                                # full run, 4-9 minutes
     python benchmarks/bench.py --quick --output bench_quick.md  # smoke run, under 20 s
+    python benchmarks/bench.py --env-only                      # environment steps only, about a minute
 
 These are reports, not tests: nothing is asserted about the speeds.
 """
@@ -24,6 +26,7 @@ from __future__ import annotations
 import argparse
 import copy
 import datetime
+import functools
 import math
 import os
 import pathlib
@@ -70,6 +73,8 @@ FULL = Budget("full", env_steps=20_000, env_warmup=1_000, env_repeats=3, train_s
               warmup_updates=100, train_repeats=2)
 QUICK = Budget("quick", env_steps=2_000, env_warmup=200, env_repeats=1, train_steps=300, learning_starts=100,
                warmup_updates=100, train_repeats=1)
+ENV_ONLY = Budget("environment-only", env_steps=5_000, env_warmup=500, env_repeats=5, train_steps=0, learning_starts=0,
+                  warmup_updates=0, train_repeats=0)
 
 
 def log(message: str) -> None:
@@ -85,58 +90,125 @@ def timed(fn: Callable[[], object]) -> float:
 
 
 # ----------------------------------------------------------------------- raw simulations
+@dataclass
+class Recording:
+    """What an env did under a list of actions, to replay on the bare model.
+
+    ``controls[i]`` is what step ``i`` gave the simulation (``data.ctrl`` after the step for a
+    MuJoCo env, the pump voltage for the water tank), ``resets[i]`` whether the episode ended
+    there (and the env was reset), and ``states[i]`` the state step ``i`` started from (MuJoCo:
+    ``qpos``, ``qvel`` and the solver's warm start; the tank: its level): after a reset, the
+    state the env's reset produced. ``episodes[i]`` is the episode step ``i`` belongs to and
+    ``models[e]`` what the env's reset of episode ``e`` left in the model's fields that an env
+    may change per episode (:data:`EPISODE_MODEL_FIELDS`: the ball of the randomised ball balance).
+    """
+
+    controls: list
+    resets: list[bool]
+    states: list
+    episodes: list[int] = field(default_factory=list)
+    models: list[dict] = field(default_factory=list)
+
+
+#: Model fields an env may set at its reset (KinovaBallBalanceEnv's ball: size, mass, inertia and
+#: contact weights); the raw replay gives its own model each episode's values.
+EPISODE_MODEL_FIELDS = ("geom_size", "geom_rbound", "geom_aabb", "body_mass", "body_inertia", "body_invweight0", "dof_invweight0")
+
+
 @dataclass(frozen=True)
 class RawReference:
-    """The bare simulation under an environment: what stepping the model alone costs.
+    """The bare simulation under an environment: what stepping its model alone costs.
 
-    ``prepare`` converts the environment's actions once, outside the timing, into what ``run``
-    consumes; ``run(prepared, resets)`` advances the model once per action, over the same
-    simulated time as one environment step, and resets it after step ``i`` when ``resets[i]``.
+    ``record(env, actions)`` runs the unwrapped env once (untimed) and returns a
+    :class:`Recording`; ``run(recording, start, stop)`` replays its steps ``start`` to ``stop``:
+    the state of step ``start``, then the same controls for the same simulated time per step,
+    each new episode from the state the env's reset produced (a copy, not the env's reset). Both
+    sides simulate the same states, with the same contacts.
     """
 
     description: str
-    prepare: Callable[[Sequence[np.ndarray]], list]
-    run: Callable[[list, Sequence[bool]], None]
+    record: Callable[[gym.Env, Sequence[np.ndarray]], Recording]
+    run: Callable[[Recording, int, int], None]
 
 
-def water_tank_reference(env: WaterTankEnv) -> RawReference:
-    """``integrate_tank(h, v, Ts)`` from the env's starting level ``h0``."""
-    h0, dt = env.h0, env.Ts
+def _record(env: gym.Env, actions: Sequence[np.ndarray], limit: int | None, state, control, model=None) -> Recording:
+    """Run the unwrapped ``env`` through ``actions`` with episodes of at most ``limit`` steps (the
+    registered time limit, which the unwrapped env does not apply); ``state()``,
+    ``control(info)`` and ``model()`` (per episode, optional) read what the recording keeps."""
+    rec = Recording([], [], [])
+    env.reset(seed=SEED)
+    if model is not None:
+        rec.models.append(model())
+    steps = 0
+    for action in actions:
+        rec.states.append(state())
+        rec.episodes.append(len(rec.models) - 1)
+        _, _, terminated, truncated, info = env.step(action)
+        rec.controls.append(control(info))
+        steps += 1
+        done = terminated or truncated or steps == limit
+        if done:
+            env.reset()
+            if model is not None:
+                rec.models.append(model())
+            steps = 0
+        rec.resets.append(done)
+    return rec
 
-    def run(volts: list[float], resets: Sequence[bool]) -> None:
-        h = h0
-        for v, reset in zip(volts, resets, strict=True):
-            h = integrate_tank(h, v, dt)
-            if reset:
-                h = h0
 
-    return RawReference(
-        description=f"`integrate_tank(h, v, {dt})`",
-        prepare=lambda actions: [float(a[0]) for a in actions],
-        run=run,
-    )
+def water_tank_reference(env: WaterTankEnv, limit: int | None) -> RawReference:
+    """``integrate_tank(h, v, dt, frame_skip)`` from each step's level."""
+    dt, substeps = env.dt, env.frame_skip
+
+    def record(env: WaterTankEnv, actions: Sequence[np.ndarray]) -> Recording:
+        return _record(env, actions, limit, lambda: env.level, lambda info: info["voltage"])
+
+    def run(rec: Recording, start: int, stop: int) -> None:
+        h, states = rec.states[start], rec.states
+        for i in range(start, stop):
+            h = integrate_tank(h, rec.controls[i], dt, substeps)
+            if rec.resets[i] and i + 1 < len(states):
+                h = states[i + 1]
+
+    return RawReference(f"`integrate_tank(h, v, {dt}, {substeps})`", record, run)
 
 
-def mujoco_reference(env: gym.Env, model) -> RawReference:
-    """``mujoco.mj_step`` on the env's model (own ``MjData``), for the env's step time."""
+def mujoco_reference(env: gym.Env, model, limit: int | None) -> RawReference:
+    """``mujoco.mj_step(model, data, nstep=frame_skip)`` on a copy of the env's model (each
+    episode with the env's values of :data:`EPISODE_MODEL_FIELDS`) and its own ``MjData``."""
     import mujoco
 
+    model = copy.copy(model)
     data = mujoco.MjData(model)
-    dt = getattr(env, "dt", None)  # MujocoEnv: model.opt.timestep * frame_skip
-    substeps = max(1, round(dt / model.opt.timestep)) if dt else int(getattr(env, "frame_skip", 1))
+    substeps = int(env.frame_skip)
 
-    def run(controls: list[np.ndarray], resets: Sequence[bool]) -> None:
-        for ctrl, reset in zip(controls, resets, strict=True):
-            data.ctrl[:] = ctrl
+    def record(env: gym.Env, actions: Sequence[np.ndarray]) -> Recording:
+        d, m = env.data, env.model
+        return _record(
+            env,
+            actions,
+            limit,
+            lambda: (d.qpos.copy(), d.qvel.copy(), d.qacc_warmstart.copy()),
+            lambda info: d.ctrl.copy(),
+            lambda: {name: getattr(m, name).copy() for name in EPISODE_MODEL_FIELDS},
+        )
+
+    def start_episode(rec: Recording, i: int) -> None:
+        for name, value in rec.models[rec.episodes[i]].items():
+            getattr(model, name)[:] = value
+        data.qpos[:], data.qvel[:], data.qacc_warmstart[:] = rec.states[i]
+
+    def run(rec: Recording, start: int, stop: int) -> None:
+        controls, resets = rec.controls, rec.resets
+        start_episode(rec, start)
+        for i in range(start, stop):
+            data.ctrl[:] = controls[i]
             mujoco.mj_step(model, data, nstep=substeps)
-            if reset:
+            if resets[i] and i + 1 < len(resets):
                 mujoco.mj_resetData(model, data)
+                start_episode(rec, i + 1)
 
-    return RawReference(
-        description=f"`mujoco.mj_step(model, data, nstep={substeps})`",
-        prepare=lambda actions: [np.asarray(a, dtype=np.float64) for a in actions],
-        run=run,
-    )
+    return RawReference(f"`mujoco.mj_step(model, data, nstep={substeps})`", record, run)
 
 
 def _mujoco_model(env: gym.Env):
@@ -150,13 +222,14 @@ def _mujoco_model(env: gym.Env):
 
 
 def raw_reference(env: gym.Env) -> RawReference | None:
-    """The raw simulation of ``env``'s model, or ``None`` where none is known."""
+    """The raw simulation of ``env``'s model (``env`` made by ``gym.make``), or ``None`` where none is known."""
     unwrapped = env.unwrapped
+    limit = env.spec.max_episode_steps if env.spec is not None else None
     if isinstance(unwrapped, WaterTankEnv):
-        return water_tank_reference(unwrapped)
+        return water_tank_reference(unwrapped, limit)
     model = _mujoco_model(unwrapped)
     if model is not None:
-        return mujoco_reference(unwrapped, model)
+        return mujoco_reference(unwrapped, model, limit)
     return None
 
 
@@ -166,13 +239,26 @@ class EnvResult:
     lesson: str
     env_id: str
     steps: int
-    env_rate: float
+    episodes: int
+    env_rate: float  # gym.make(env_id): what learners get
+    unwrapped_rate: float  # env.unwrapped: the env class alone
     raw_rate: float | None
     raw_description: str
 
     @property
     def ratio(self) -> float | None:
         return self.env_rate / self.raw_rate if self.raw_rate else None
+
+    @property
+    def unwrapped_ratio(self) -> float | None:
+        return self.unwrapped_rate / self.raw_rate if self.raw_rate else None
+
+    def split_us(self) -> tuple[float | None, float | None, float]:
+        """Microseconds per step: the raw simulation, the env's own Python work beside it
+        (unwrapped less raw) and Gymnasium's wrappers (``gym.make`` less unwrapped)."""
+        raw = 1e6 / self.raw_rate if self.raw_rate else None
+        own = 1e6 / self.unwrapped_rate - raw if raw is not None else None
+        return raw, own, 1e6 / self.env_rate - 1e6 / self.unwrapped_rate
 
 
 def random_actions(env: gym.Env, n: int) -> list[np.ndarray]:
@@ -181,44 +267,66 @@ def random_actions(env: gym.Env, n: int) -> list[np.ndarray]:
     return [env.action_space.sample() for _ in range(n)]
 
 
-def run_env(env: gym.Env, actions: Sequence[np.ndarray]) -> list[bool]:
-    """Step ``env`` through ``actions``, resetting at episode end; ``True`` where it reset."""
-    env.reset(seed=SEED)
-    resets = []
-    for action in actions:
+def run_env(env: gym.Env, actions: Sequence[np.ndarray], resets: Sequence[bool] | None = None, start: int = 0) -> list[bool]:
+    """Step ``env`` through ``actions`` (the first one being step ``start``; at 0 the env is
+    reset first), resetting at episode end; ``True`` where it reset. With ``resets`` (a
+    recording's) the env is reset where they say instead: the unwrapped env, which has no time
+    limit of its own, then ends its episodes where the registered one does."""
+    if start == 0:
+        env.reset(seed=SEED)
+    done_at = []
+    for i, action in enumerate(actions, start):
         _, _, terminated, truncated, _ = env.step(action)
-        done = terminated or truncated
+        done = (terminated or truncated) if resets is None else resets[i]
         if done:
             env.reset()
-        resets.append(done)
-    return resets
+        done_at.append(done)
+    return done_at
+
+
+ENV_CHUNK = 250  # steps per timed piece
 
 
 def environment_rates(lesson: Lesson, budget: Budget) -> EnvResult:
-    """Steps per second of the lesson's env and of its raw simulation, same actions and resets."""
-    env = lesson.make_env()
+    """Steps per second of the lesson's env (``gym.make``, and unwrapped) and of its raw
+    simulation replaying the env's controls from the env's states.
+
+    The steps are timed in pieces of ``ENV_CHUNK``: each piece first through the made env, then
+    through the unwrapped one (a second instance, on the same trajectory) and then replayed on
+    the bare model, so that other work on the machine hits all three alike; the whole run is
+    repeated ``env_repeats`` times and each piece counts with its fastest time.
+    """
+    env, other = lesson.make_env(), lesson.make_env()
+    unwrapped = other.unwrapped
     actions = random_actions(env, budget.env_steps)
-    run_env(env, actions[: budget.env_warmup])  # warm-up
-    resets: list[bool] = []
-
-    def env_pass():
-        resets[:] = run_env(env, actions)
-
-    env_time = min(timed(env_pass) for _ in range(budget.env_repeats))
     reference = raw_reference(env)
-    raw_rate = None
-    if reference is not None:
-        prepared = reference.prepare(actions)
-        reference.run(prepared[: budget.env_warmup], resets[: budget.env_warmup])  # warm-up
-        raw_time = min(timed(lambda: reference.run(prepared, resets)) for _ in range(budget.env_repeats))
-        raw_rate = budget.env_steps / raw_time
+    recording = reference.record(lesson.make_env().unwrapped, actions) if reference is not None else None
+    resets = run_env(env, actions)
+    if recording is not None and recording.resets != resets:
+        raise RuntimeError(f"{lesson.env_id}: the recording's episodes differ from the env's; is it deterministic?")
+    run_env(env, actions[: budget.env_warmup])  # warm-up
+    run_env(unwrapped, actions[: budget.env_warmup], resets)
+    pieces = range(0, budget.env_steps, ENV_CHUNK)
+    best = {kind: [math.inf] * len(pieces) for kind in ("env", "unwrapped", "raw")}
+    for _ in range(budget.env_repeats):
+        for k, start in enumerate(pieces):
+            stop = min(start + ENV_CHUNK, budget.env_steps)
+            chunk = actions[start:stop]
+            best["env"][k] = min(best["env"][k], timed(functools.partial(run_env, env, chunk, None, start)))
+            best["unwrapped"][k] = min(best["unwrapped"][k], timed(functools.partial(run_env, unwrapped, chunk, resets, start)))
+            if reference is not None:
+                best["raw"][k] = min(best["raw"][k], timed(functools.partial(reference.run, recording, start, stop)))
     env.close()
+    other.close()
+    n = budget.env_steps
     return EnvResult(
         lesson=lesson.name,
         env_id=lesson.env_id,
-        steps=budget.env_steps,
-        env_rate=budget.env_steps / env_time,
-        raw_rate=raw_rate,
+        steps=n,
+        episodes=sum(resets) + 1,
+        env_rate=n / sum(best["env"]),
+        unwrapped_rate=n / sum(best["unwrapped"]),
+        raw_rate=n / sum(best["raw"]) if reference is not None else None,
         raw_description=reference.description if reference else "no raw reference known",
     )
 
@@ -359,6 +467,46 @@ def training_rates(lesson: Lesson, budget: Budget) -> TrainResult:
 
 
 # -------------------------------------------------------------------------------- report
+ENV_NOTES = """\
+Steps (episodes): the timed steps and the episodes they made up (random actions end the legged
+robots' episodes within 11-15 steps, so their resets count). The raw reference is the env's own
+compiled model: the quadruped's carries the four foot-force sensors the env adds (2-3 % of a
+physics step). Other work on the machine slows both sides alike only on average, so ratios from
+a busy machine scatter by about ±0.05 between runs.
+
+What an env step costs besides the physics, and what limits the ratio (microseconds from
+`timeit` on this machine, best of several repeats; the table's own split is in its last column):
+
+- **The physics is cheap.** An env step is 5 physics steps of 8-15 µs (the legged robots) or 10
+  of 5 µs (the arm), 40-75 µs in all, so a ratio of 0.8 leaves 10-19 µs for everything else:
+  Gymnasium's wrappers (about 1 µs), the action check (1-2 µs), recomputing the new state's
+  frames and velocities (1-1.5 µs) and the observation, reward, termination and `info` of the
+  step, each a handful of numpy calls on 2- to 44-element arrays at 0.2-1.2 µs a call.
+- **The numbers must not change, so part of the work must stay in numpy.** The ball's position
+  and velocity in the plate's frame and the plate's angles are 3x3 matrix products, which numpy
+  computes with OpenBLAS's fused multiply-adds (plain Python arithmetic differs in the last bit in
+  2 of 3 cases); the quadruped's control penalty is numpy's pairwise sum of 8 squares (a running
+  sum differs in 2 of 5 cases). What the env computes in Python instead (Euler angles, the
+  termination rules, the reward terms, the foot forces' normal and `math.hypot` friction) gives
+  the same floats by construction.
+- **Resets.** A reset (keyframe, draws, placing the feet on the floor, `mj_forward`, the first
+  observation) costs 35-50 µs; with 11-15 steps per episode that is 3-4 µs per step for the legged
+  robots.
+- **The water tank** has no MuJoCo: its raw reference is the RK4 integration alone (about 11 µs),
+  and the env's reward, generated from the step-response requirement, takes longer than that.
+
+Before the env layer was reworked (December 2026) the same measure gave env/raw 0.28-0.38 (ball
+balance 0.37, 0.38 with a random ball, quadruped 0.33, biped 0.35, water tank 0.28, in a run just
+before the one in the table, on the same machine under the same load). What the rework changed,
+keeping every observation, reward, termination and `info` the same to the bit: no `mj_forward`
+after the physics steps (it costs about a physics step; the observation needs only kinematics,
+centre-of-mass quantities and velocities, three calls of 1-1.5 µs together), the quadruped's foot
+forces read once per agent step from contact sensors that keep a sample per physics step (read in
+Python after each physics step they took 3-4 µs each, a third of the physics), an action check
+with a fast path (from 20-30 µs to 1-2 µs), the ball's three 3x3 products as one, and views into
+MuJoCo's arrays in place of name lookups and copies.
+"""
+
 INTRO = """\
 # Benchmarks
 
@@ -366,11 +514,19 @@ How fast the course's environments and agents run, measured by `benchmarks/bench
 also wrote this file. For every lesson it measures:
 
 1. **Environment steps per second.** The lesson's environment as learners get it
-   (`gym.make(env_id)`, with Gymnasium's wrappers, the action check, the reward and the info
-   dict) under random valid actions, resetting at episode end, beside the raw simulation of the
-   same model with the same actions and resets: `integrate_tank(h, v, Ts)` for the water tank,
-   `mujoco.mj_step` on the env's model for the same simulated time for MuJoCo lessons. The
-   ratio env/raw is the share of the environment's time spent simulating.
+   (`gym.make(env_id)` with the lesson's `env_kwargs`: Gymnasium's wrappers, the action check,
+   the reward and the info dict), and the env class alone (`env.unwrapped`), under random valid
+   actions, resetting at episode end, beside the raw simulation of the same model replaying
+   what the env did: the controls it gave the simulation, `frame_skip` physics steps per env
+   step (`mujoco.mj_step(model, data, nstep=frame_skip)`; `integrate_tank` for the water tank),
+   each episode started from the state the env's reset produced. Both sides simulate the same
+   states and contacts. The steps are timed in pieces of 250, each piece through the made env,
+   the unwrapped env and the raw simulation one after the other, and each piece counts with its
+   fastest time over the rounds, so that other work on the machine slows all three alike. The
+   ratio env/raw is
+   the share of the environment's time spent simulating; the microseconds split an env step into
+   the raw simulation, the env's own Python work (unwrapped less raw) and Gymnasium's wrappers
+   (`gym.make` less unwrapped).
 2. **Training steps per second.** Environment steps of `model.learn` including their gradient
    updates (after an untimed warm-up of `learning_starts` random steps and a first few updates),
    of the course's agent, `course_lib.training.train(build_agent(...))` (two-path critic,
@@ -390,6 +546,7 @@ Run it from the repository root:
 ```bash
 python benchmarks/bench.py                                 # full run, 4-9 minutes: rewrites this file
 python benchmarks/bench.py --quick --output bench_quick.md  # smoke run, under 20 s
+python benchmarks/bench.py --env-only                       # the environment part, about a minute: rewrites its section
 ```
 
 The numbers are rates measured in one run on one machine (the best of a few repeats); other
@@ -418,14 +575,34 @@ def markdown_table(header: Sequence[str], rows: Sequence[Sequence[str]], right: 
     return "\n".join("| " + " | ".join(cells) + " |" for cells in lines)
 
 
+def fmt_us(value: float | None) -> str:
+    return "—" if value is None else f"{value:.1f}"
+
+
 def env_table(results: Sequence[EnvResult]) -> str:
-    rows = [
-        [r.lesson, f"`{r.env_id}`", f"{r.steps:,}"]
-        + [fmt_rate(r.env_rate), fmt_rate(r.raw_rate), fmt_ratio(r.ratio), r.raw_description]
-        for r in results
-    ]
-    header = ["lesson", "env id", "steps", "env (steps/s)", "raw (steps/s)", "env/raw", "raw reference"]
-    return markdown_table(header, rows, [False, False, True, True, True, True, False])
+    rows = []
+    for r in results:
+        raw, own, wrappers = r.split_us()
+        rows.append(
+            [r.lesson, f"`{r.env_id}`", f"{r.steps:,} ({r.episodes:,})", fmt_rate(r.env_rate), fmt_rate(r.unwrapped_rate)]
+            + [fmt_rate(r.raw_rate), f"**{fmt_ratio(r.ratio)}**", fmt_ratio(r.unwrapped_ratio)]
+            + [f"{fmt_us(raw)} / {fmt_us(own)} / {fmt_us(wrappers)}", r.raw_description]
+        )
+    header = ["lesson", "env id", "steps (episodes)", "env (steps/s)", "unwrapped (steps/s)", "raw (steps/s)", "env/raw"]
+    header += ["unwrapped/raw", "µs per step: raw / env's Python / wrappers", "raw reference"]
+    return markdown_table(header, rows, [False, False, True, True, True, True, True, True, True, False])
+
+
+ENV_HEADING = "### Environment steps per second"
+
+
+def env_section(env_results: Sequence[EnvResult], measured: str = "") -> str:
+    """The environment part of the report: its heading, the table and what limits the ratios."""
+    lines = [ENV_HEADING, ""]
+    if measured:
+        lines += [measured, ""]
+    lines += [env_table(env_results), "", ENV_NOTES]
+    return "\n".join(lines).rstrip("\n")
 
 
 def train_table(results: Sequence[TrainResult]) -> str:
@@ -477,9 +654,7 @@ def results_section(env_results, train_results, budget: Budget, seconds: float, 
 Measured {now} on {cpu_model()} ({os.cpu_count()} logical cores, {platform.system()}), {budget.name} run of {seconds:.0f} s.
 Library versions: {versions}.
 
-### Environment steps per second
-
-{env_table(env_results)}
+{env_section(env_results)}
 
 ### Training steps per second
 
@@ -557,11 +732,58 @@ def parse_args(argv=None) -> argparse.Namespace:
     p = argparse.ArgumentParser(description=__doc__.split("\n", 1)[0])
     p.add_argument("--quick", action="store_true", help="fewer steps: a smoke run of under 20 s")
     p.add_argument("--output", type=pathlib.Path, default=DEFAULT_OUTPUT, help=f"report file (default {DEFAULT_OUTPUT})")
+    p.add_argument(
+        "--env-only",
+        action="store_true",
+        help="only the environment steps: replace that section (and the introduction) of the report, keep the rest",
+    )
+    p.add_argument("--lessons", nargs="+", metavar="NAME", help="only these lessons (with --env-only; default: all)")
     return p.parse_args(argv)
+
+
+def replace_env_section(report: str, section: str) -> str:
+    """``report`` with its introduction and environment section replaced (appended when absent)."""
+    results = report.find("## Results")
+    rest = report[results:] if results >= 0 else "## Results\n"
+    start = rest.find(ENV_HEADING)
+    if start < 0:
+        return INTRO + "\n" + rest.rstrip("\n") + "\n\n" + section + "\n"
+    end = rest.find("\n### ", start + len(ENV_HEADING))
+    tail = rest[end:] if end >= 0 else "\n"
+    return INTRO + "\n" + rest[:start] + section + "\n" + tail
+
+
+def env_only(args) -> int:
+    """``--env-only``: the environment steps of the lessons, written into their section of the report."""
+    budget = QUICK if args.quick else ENV_ONLY
+    lessons = [LESSONS[name] for name in args.lessons] if args.lessons else list(LESSONS.values())
+    start = time.perf_counter()
+    results = []
+    for lesson in lessons:
+        log(f"{lesson.name}: environment steps ...")
+        results.append(environment_rates(lesson, budget))
+    now = datetime.datetime.now().astimezone().strftime("%Y-%m-%d %H:%M %Z")
+    load = ", ".join(f"{x:.1f}" for x in os.getloadavg()) if hasattr(os, "getloadavg") else "unknown"
+    measured = (
+        f"Measured {now} on {cpu_model()} ({os.cpu_count()} logical cores, {platform.system()}), "
+        f"{budget.name} run (`--env-only`) of {time.perf_counter() - start:.0f} s, {budget.env_steps:,} steps, "
+        f"best of {budget.env_repeats}; load average {load} when it ended. Library versions: "
+        + ", ".join(f"{name} {version}" for name, version in library_versions().items())
+        + "."
+    )
+    section = env_section(results, measured)
+    old = args.output.read_text() if args.output.is_file() else ""
+    args.output.parent.mkdir(parents=True, exist_ok=True)
+    args.output.write_text(replace_env_section(old, section))
+    print(section)
+    log(f"wrote the environment section of {args.output}")
+    return 0
 
 
 def main(argv=None) -> int:
     args = parse_args(argv)
+    if args.env_only:
+        return env_only(args)
     budget = QUICK if args.quick else FULL
     torch.set_num_threads(1)
     start = time.perf_counter()

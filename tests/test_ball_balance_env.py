@@ -3,8 +3,6 @@ import math
 import gymnasium as gym
 import numpy as np
 import pytest
-from gymnasium.utils.env_checker import check_env
-from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
 import course_lib  # noqa: F401
 from course_lib.envs.kinova_ball_balance import KinovaBallBalanceEnv, hollow_sphere_inertia
@@ -28,12 +26,7 @@ def test_registration_and_spaces(env):
     np.testing.assert_array_equal(env.action_space.low, [-1, -1])
     np.testing.assert_array_equal(env.action_space.high, [1, 1])
     u = env.unwrapped
-    assert u.SAMPLE_TIME == 0.01 and u.frame_skip * u.model.opt.timestep == pytest.approx(0.01)
-
-
-def test_env_checkers():
-    check_env(gym.make(ENV_ID).unwrapped, skip_render_check=True)
-    sb3_check_env(KinovaBallBalanceEnv(), warn=True)
+    assert u.dt == u.SAMPLE_TIME == 0.01 and u.frame_skip == 10
 
 
 def test_observation_layout(env):
@@ -66,6 +59,12 @@ def test_reward_terms_sum_to_reward(env):
     for _ in range(50):
         _, r, term, trunc, info = env.step(rng.uniform(-0.3, 0.3, 2))
         assert r == pytest.approx(info["R_ball"] - info["R_plate"] - info["R_control"])
+        # the same terms with their signs, as every env reports them (their sum: test_env_contract)
+        assert (info["ball_reward"], info["plate_penalty"], info["control_penalty"]) == (
+            info["R_ball"],
+            -info["R_plate"],
+            -info["R_control"],
+        )
         d2 = float(np.sum(info["ball_position"] ** 2))
         assert info["R_ball"] == pytest.approx(math.exp(-env.unwrapped.BALL_REWARD_GAIN * d2), rel=1e-6)
         assert info["R_plate"] >= 0 and info["R_control"] >= 0
@@ -96,18 +95,6 @@ def test_reset_ranges(env):
     assert u.ball_on_plate()[0][2] == pytest.approx(u.ball_radius, abs=1e-9) and np.allclose(u.data.qvel, 0)
 
 
-def test_observations_stay_in_the_space(env):
-    rng = np.random.default_rng(1)
-    for seed in range(3):
-        obs, _ = env.reset(seed=seed)
-        assert env.observation_space.contains(obs)
-        for _ in range(100):
-            obs, _, term, _, _ = env.step(rng.uniform(-1, 1, 2).astype(np.float32))
-            assert env.observation_space.contains(obs), obs
-            if term:
-                break
-
-
 def test_termination_when_the_ball_leaves_the_plate(env):
     u = env.unwrapped
     env.reset(seed=0, options={"ball_position": (0.11, 0.0), "joint_angles": (u.Q6_NOMINAL, u.Q7_NOMINAL)})
@@ -118,38 +105,6 @@ def test_termination_when_the_ball_leaves_the_plate(env):
             break
     assert terminated and not truncated
     assert max(abs(info["ball_position"])) > u.plate_half_size or u.ball_on_plate()[0][2] < 0
-
-
-def test_truncation_after_1000_steps():
-    e = KinovaBallBalanceEnv()
-    e.reset(seed=0, options=CENTRE)
-    e._steps = 999  # skip ahead; the limit is the env's own, not only the registry's
-    _, _, terminated, truncated, _ = e.step([0.0, 0.0])
-    assert truncated and not terminated
-
-
-def test_determinism_under_a_seed():
-    def rollout(seed):
-        e = gym.make(ENV_ID)
-        obs, _ = e.reset(seed=seed)
-        rng = np.random.default_rng(seed)
-        out = [obs]
-        for _ in range(30):
-            obs, *_ = e.step(rng.uniform(-1, 1, 2))
-            out.append(obs)
-        return np.array(out)
-
-    np.testing.assert_array_equal(rollout(7), rollout(7))
-    assert not np.array_equal(rollout(7), rollout(8))
-
-
-@pytest.mark.parametrize(
-    "action,match", [([math.nan, 0.0], "NaN"), ([0.0], "shape"), ([0.0, 0.0, 0.0], "shape"), ([1.5, 0.0], "outside")]
-)
-def test_bad_actions_raise(env, action, match):
-    env.reset(seed=0)
-    with pytest.raises(ValueError, match=match):
-        env.step(action)
 
 
 def test_bad_arguments():

@@ -4,8 +4,6 @@ from pathlib import Path
 import mujoco
 import numpy as np
 import pytest
-from gymnasium.utils.env_checker import check_env
-from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
 from course_lib.envs.quadruped import JOINTS, LEGS, TERMINATION_RULES, QuadrupedWalkEnv, stand_pd_action
 
@@ -113,7 +111,7 @@ def test_spaces(env):
     assert env.action_space.shape == (8,)
     np.testing.assert_array_equal(env.action_space.low, -np.ones(8))
     np.testing.assert_array_equal(env.action_space.high, np.ones(8))
-    assert env.SAMPLE_TIME == 0.025 and env.frame_skip * env.model.opt.timestep == pytest.approx(0.025)
+    assert env.dt == env.SAMPLE_TIME == 0.025 and env.frame_skip == 5
     assert env.MAX_STEPS == 400 == round(env.FINAL_TIME / env.SAMPLE_TIME)
     assert env.alive_bonus == pytest.approx(0.0625)
     assert env.FALLEN_HEIGHT == pytest.approx(1 / 3) and env.DESIRED_HEIGHT == 0.5
@@ -232,8 +230,51 @@ def test_observations_stay_about_normalised_under_random_torques(env):
     assert final.max() <= 3.0, np.argmax(final.max(axis=0))
 
 
+def _contact_foot_forces(e, d):
+    """Per leg (normal, friction magnitude) summed over ``d``'s contacts, from mj_contactForce."""
+    legs = {int(g): leg for leg, g in enumerate(e._feet)}
+    out, f = np.zeros((4, 2)), np.zeros(6)
+    for i, (g1, g2) in enumerate(d.contact.geom[: d.ncon].tolist()):
+        for g in (g1, g2):
+            if g in legs:
+                mujoco.mj_contactForce(e.model, d, i, f)
+                out[legs[g]] += abs(f[0]), math.hypot(f[1], f[2])
+    return out
+
+
+def test_step_foot_forces_average_the_contact_forces_of_the_physics_steps(env):
+    """The foot sensors' samples give what mj_contactForce gives after each physics step, exactly:
+    standing (four feet down) and falling over (feet lifting, the torso on the floor)."""
+    ff = env.standing_torques()
+    rng = np.random.default_rng(6)
+    for seed, noise in ((1, 0.1), (2, 1.0)):
+        env.reset(seed=seed)
+        scratch = mujoco.MjData(env.model)
+        for _ in range(40):
+            a = np.clip(stand_pd_action(env, feedforward=ff) + rng.uniform(-noise, noise, 8), -1, 1)
+            mujoco.mj_copyData(scratch, env.model, env.data)
+            _, _, terminated, _, _ = env.step(a)
+            scratch.ctrl[:] = env.data.ctrl
+            total = np.zeros((4, 2))
+            for _ in range(env.frame_skip):
+                mujoco.mj_step(env.model, scratch)
+                total += _contact_foot_forces(env, scratch)
+            np.testing.assert_array_equal(env.step_foot_forces, total / env.frame_skip)
+            np.testing.assert_array_equal(env.foot_forces, _contact_foot_forces(env, scratch))
+            if terminated:
+                break
+
+
+def test_each_foot_has_its_force_sensor(env):
+    m = env.model
+    for leg in LEGS:
+        sensor = m.sensor(f"{leg}_foot_force")
+        assert sensor.type[0] == mujoco.mjtSensor.mjSENS_CONTACT and m.geom(sensor.objid[0]).name == f"{leg}_foot"
+        assert m.sensor_history[sensor.id][0] == env.frame_skip  # one sample per physics step of an agent step
+
+
 # ---------------------------------------------------------------------------- reward
-def test_reward_terms_sum_to_the_reward(env):
+def test_reward_terms(env):
     env.reset(seed=2)
     ff = env.standing_torques()
     env.reset(seed=2)
@@ -243,8 +284,7 @@ def test_reward_terms_sum_to_the_reward(env):
         a = np.clip(stand_pd_action(env, feedforward=ff) + rng.uniform(-0.2, 0.2, 8), -1, 1)
         _, r, term, _, info = env.step(a)
         keys = ("forward_velocity", "alive_bonus", "height_penalty", "pitch_penalty", "control_penalty")
-        added = ("fall_penalty", "roll_penalty", "extra_alive_bonus")  # the course's (tests/test_legged_rewards.py)
-        assert r == pytest.approx(sum(info[k] for k in keys + added), abs=1e-12)
+        assert env.REWARD_TERMS == keys + ("fall_penalty", "roll_penalty", "extra_alive_bonus")  # their sum: test_env_contract
         assert info["roll_penalty"] == pytest.approx(-env.roll_weight * info["torso_orientation_rpy"][0] ** 2)
         x, _, z = info["torso_position"]
         assert info["forward_velocity"] == pytest.approx((x - x_before) / 0.025, rel=1e-9, abs=1e-12)
@@ -320,56 +360,13 @@ def test_zero_torque_collapses_but_the_pd_controller_stands():
         for _ in range(400):
             a = stand_pd_action(e, feedforward=ff)
             assert np.max(np.abs(a)) < 1.0  # never saturates
-            _, r, term, trunc, _ = e.step(a)
+            _, r, term, _, _ = e.step(a)
             total += r
             assert not term
-        assert trunc and abs(e.torso_height - 0.5) < 0.005 and total > 15  # standing still earns ~17.5
-
-
-def test_truncation_after_400_steps():
-    e = QuadrupedWalkEnv(stance_feedforward=False)
-    e.reset(seed=0, options=_exact(e))
-    e._steps = 399  # skip ahead; the limit is the env's own, not only the registry's
-    _, _, terminated, truncated, _ = e.step(np.zeros(8))
-    assert truncated and not terminated
+        assert abs(e.torso_height - 0.5) < 0.005 and total > 15  # standing still earns ~17.5, to the time limit
 
 
 # ---------------------------------------------------------------------------- API
-def test_determinism_under_a_seed():
-    def rollout(seed):
-        e = QuadrupedWalkEnv(stance_feedforward=False)
-        obs, _ = e.reset(seed=seed)
-        rng = np.random.default_rng(seed)
-        out = [obs]
-        for _ in range(20):
-            obs, *_ = e.step(rng.uniform(-0.5, 0.5, 8))
-            out.append(obs)
-        return np.array(out)
-
-    np.testing.assert_array_equal(rollout(7), rollout(7))
-    assert not np.array_equal(rollout(7), rollout(8))
-
-
-def test_env_checkers():
-    check_env(QuadrupedWalkEnv(stance_feedforward=False), skip_render_check=True)
-    sb3_check_env(QuadrupedWalkEnv(stance_feedforward=False), warn=True)
-
-
-@pytest.mark.parametrize(
-    "action,match",
-    [
-        ([math.nan] + [0.0] * 7, "NaN"),
-        ([0.0] * 7, "shape"),
-        ([0.0] * 9, "shape"),
-        ([1.5] + [0.0] * 7, "outside"),
-        ([-1.01] + [0.0] * 7, "outside"),
-        ("x", "numeric"),
-    ],
-)
-def test_bad_actions_raise(env, action, match):
-    env.reset(seed=0)
-    with pytest.raises(ValueError, match=match):
-        env.step(action)
 
 
 def test_bad_reset_options_and_arguments():
@@ -380,6 +377,8 @@ def test_bad_reset_options_and_arguments():
         e.reset(options={"joint_angles": [0.0, -1.0] * 4})  # knees cannot bend backwards
     with pytest.raises(ValueError, match="joint_velocities"):
         e.reset(options={"joint_velocities": [math.inf] * 8})
+    with pytest.raises(ValueError, match="unknown reset options"):
+        e.reset(options={"foot_offset": 0.0})
     with pytest.raises(ValueError, match="render_mode"):
         QuadrupedWalkEnv(render_mode="human", stance_feedforward=False)
 
@@ -411,10 +410,10 @@ def test_zero_action_stands_longer_with_the_feedforward():
         lengths = []
         for seed in range(5):
             env.reset(seed=seed)
-            done, n = False, 0
-            while not done:
-                *_, terminated, truncated, _ = env.step(np.zeros(8, dtype=np.float32))
-                done, n = terminated or truncated, n + 1
+            terminated, n = False, 0
+            while not terminated and n < env.MAX_STEPS:
+                *_, terminated, _, _ = env.step(np.zeros(8, dtype=np.float32))
+                n += 1
             lengths.append(n)
         return np.mean(lengths)
 

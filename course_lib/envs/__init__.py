@@ -8,7 +8,9 @@ from .water_tank import WaterTankEnv
 
 __all__ = ["ENV_SPECS", "WaterTankEnv", "register_envs"]  # MuJoCo envs load lazily, by entry point
 
-#: env id -> (entry point, max_episode_steps). Registration lives in this one place.
+#: env id -> (entry point, max_episode_steps). Registration lives in this one place, and so does
+#: the time limit: Gymnasium's ``TimeLimit`` truncates after ``max_episode_steps`` (each env's
+#: ``MAX_STEPS``); the envs never truncate themselves.
 ENV_SPECS: dict[str, tuple[str, int]] = {
     "course_lib/WaterTank-v0": ("course_lib.envs.water_tank:WaterTankEnv", 100),
     "course_lib/KinovaBallBalance-v0": ("course_lib.envs.kinova_ball_balance:KinovaBallBalanceEnv", 1000),

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 from gymnasium import spaces
 
-__all__ = ["check_action"]
+__all__ = ["ActionChecker", "check_action"]
 
 
 def check_action(space: spaces.Box, action, env_name: str, rtol: float = 1e-6) -> np.ndarray:
@@ -38,3 +38,31 @@ def check_action(space: spaces.Box, action, env_name: str, rtol: float = 1e-6) -
             "Scale the policy output to the action space (SB3 agents do this themselves)."
         )
     return np.clip(a, space.low, space.high)  # removes only float32 rounding within tol
+
+
+class ActionChecker:
+    """:func:`check_action` for one space, with a fast path for the common case.
+
+    A float array of the right shape whose every value lies within the bounds (the space's
+    bounds being one number each and the action a vector, as in every course env) is returned as a float64 copy after
+    one pass over its values; anything else (another type or shape, NaN, a value outside the
+    bounds, within rounding or not) goes through :func:`check_action`, which returns the same
+    array for the common case and raises or moves values onto a bound for the rest.
+    """
+
+    def __init__(self, space: spaces.Box, env_name: str, rtol: float = 1e-6):
+        self.space, self.env_name, self.rtol = space, env_name, rtol
+        self.shape = tuple(space.shape)
+        low, high = np.asarray(space.low, dtype=np.float64), np.asarray(space.high, dtype=np.float64)
+        uniform = low.ndim == 1 and low.size > 0 and np.all(low == low.flat[0]) and np.all(high == high.flat[0])
+        self._bounds = (float(low.flat[0]), float(high.flat[0])) if uniform else None
+
+    def __call__(self, action) -> np.ndarray:
+        if self._bounds is not None and type(action) is np.ndarray and action.shape == self.shape and action.dtype.kind == "f":
+            a = action.astype(np.float64)
+            values = a.tolist()
+            low, high = self._bounds
+            total = sum(values)
+            if low <= min(values) and max(values) <= high and total == total:  # total != total: a NaN
+                return a
+        return check_action(self.space, action, self.env_name, self.rtol)

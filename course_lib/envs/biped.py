@@ -6,10 +6,8 @@ import math
 
 import mujoco
 import numpy as np
-from gymnasium import spaces
 
-from .legged import LeggedRobotEnv
-from .quadruped import stand_pd_action
+from .legged import LeggedRobotEnv, stand_pd_action
 
 __all__ = ["BipedWalkEnv", "LEGS", "JOINTS", "TERMINATION_RULES", "leg_angles", "stand_pd_action"]
 
@@ -17,10 +15,6 @@ __all__ = ["BipedWalkEnv", "LEGS", "JOINTS", "TERMINATION_RULES", "leg_angles", 
 LEGS = ("left", "right")
 JOINTS = tuple(f"{leg}_{part}" for leg in LEGS for part in ("ankle", "knee", "hip"))  # the original's order; the actuator names
 FOOT_GEOMS = tuple(f"{leg}_foot" for leg in LEGS)
-TORSO_BODY = "torso"
-ROOT_JOINT = "root"
-FLOOR_GEOM = "floor"
-STAND_KEY = "stand"
 TRACK_CAMERA = "track"
 
 #: The course's additions to the original's reward (see ``LeggedRobotEnv``), as registered:
@@ -36,6 +30,8 @@ TERMINATION_RULES = (
     "pitch_out_of_bounds",
     "yaw_out_of_bounds",
 )
+#: The original's reward terms, ``info`` keys with their signs, in the order they are summed.
+ORIGINAL_REWARD_TERMS = ("forward_velocity", "lateral_penalty", "height_penalty", "alive_bonus", "control_penalty")
 
 # the eight corners of a box of half-sizes (1, 1, 1), to find a foot's lowest point
 _BOX_CORNERS = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], dtype=float)
@@ -70,8 +66,9 @@ class BipedWalkEnv(LeggedRobotEnv):
     straight leg pointing down with the foot flat; a positive angle swings the part below the
     joint backwards. The dimensions are the original's; its masses are not (it weighs about
     0.24 kg, for which 3 N m is some 60 times the holding torque: see the model's README). The
-    agent acts every ``Ts = 0.025`` s (5 physics steps of 5 ms) for at most ``Tf = 10`` s,
-    400 steps: the env truncates itself at 400.
+    agent acts every ``Ts = 0.025`` s (5 physics steps of 5 ms: ``dt``, ``frame_skip = 5``) for
+    at most ``Tf = 10`` s, 400 steps (``MAX_STEPS``: the registration's time limit truncates the
+    episode there).
 
     In the standing pose (the original's reset: each ankle ``HIP_HEIGHT = 0.18`` m straight
     below its hip, knees forward, feet flat; ankle -0.4510, knee 0.9021, hip -0.4510 rad) the
@@ -131,7 +128,7 @@ class BipedWalkEnv(LeggedRobotEnv):
     * ``roll_out_of_bounds``, ``pitch_out_of_bounds``, ``yaw_out_of_bounds``: ``|roll|``,
       ``|pitch|`` or ``|yaw|`` above ``ANGLE_LIMIT = 0.7854`` rad (pitch > 0: leaning forward).
 
-    Truncation after 400 steps (10 s).
+    Truncation after 400 steps (10 s), by the registration's ``TimeLimit``.
 
     **Reset**, as the original's ``walkerResetFcn``: with probability 1/2 the robot starts in the
     standing pose at rest; otherwise its left foot starts ``foot_offset`` ahead of its hip, drawn
@@ -148,23 +145,31 @@ class BipedWalkEnv(LeggedRobotEnv):
     **Torque authority**: standing takes 0.38 N m at each knee and under 0.35 N m elsewhere
     (measured, split stances included), an eighth of the 3 N m limit. With zero torques the
     knees fold and the torso tips backwards: ``pitch_out_of_bounds`` after 0.43-0.53 s (the torso
-    is below 0.1 m by 0.6 s). ``stand_pd_action(env, kp=10, kd=0.05)`` holds the episode's
-    standing pose (``stand_angles``) for the whole episode from every random reset tried (50 of
-    50, peak 0.55 N m, the torso 2 mm low, return about 23).
+    is below 0.1 m by 0.6 s). :meth:`stand_pd_action` (``STAND_GAINS``: ``kp = 10`` N m/rad,
+    ``kd = 0.05`` N m s/rad) holds the episode's standing pose (``stand_angles``) for the whole
+    episode from random resets, the torso 2 mm low, with a return of about 23
+    (``models/biped/README.md`` has the measurements).
 
     **Arguments**: ``render_mode="rgb_array"`` (headless rendering needs ``MUJOCO_GL=egl`` on
     machines without a display), ``width``, ``height``, ``camera`` (default: the model's
     ``track`` camera, which follows the torso from the side), ``stance_feedforward`` (default
     off, as the original: when on, the constant torques that hold the standing pose,
     ``standing_torques()``, are added to the agent's, as the quadruped does; with zero action
-    the robot then tips forwards after about 0.75 s instead of folding its knees).
+    the robot then tips forwards after about 0.75 s instead of folding its knees),
+    ``fall_penalty``, ``roll_weight``, ``extra_alive_bonus`` (the course's reward terms, see
+    :class:`~course_lib.envs.legged.LeggedRobotEnv`).
     """
 
     MODEL_FILE = "biped/scene.xml"
-    SAMPLE_TIME = 0.025  # s, agent step Ts
-    TERMINATION_RULES = TERMINATION_RULES  # checked in this order
+    SAMPLE_TIME = 0.025  # s, agent step Ts (dt)
     FINAL_TIME = 10.0  # s, episode length Tf
-    MAX_STEPS = 400  # Tf / Ts
+    MAX_STEPS = 400  # Tf / Ts: the registration's time limit
+    JOINTS, FOOT_GEOMS = JOINTS, FOOT_GEOMS
+    TERMINATION_RULES = TERMINATION_RULES  # checked in this order
+    ORIGINAL_REWARD_TERMS = ORIGINAL_REWARD_TERMS
+    REWARD_TERMS = (*ORIGINAL_REWARD_TERMS, *LeggedRobotEnv.ADDED_REWARD_TERMS)
+    RESET_OPTIONS = ("foot_offset", "torso_velocity")
+    STAND_GAINS = (10.0, 0.05)  # kp (N m/rad), kd (N m s/rad) of stand_pd_action
     TORQUE_LIMIT = 3.0  # N m at |action| = 1
     THIGH_LENGTH = SHANK_LENGTH = 0.10  # m, the original's leg segments
     HIP_HEIGHT = 0.18  # m, ankle below hip at reset (the original's h)
@@ -186,9 +191,6 @@ class BipedWalkEnv(LeggedRobotEnv):
     JOINT_ANGLE_SCALE = math.pi  # rad
     JOINT_VELOCITY_SCALE = 15.0  # rad/s, TORQUE_LIMIT / joint damping: the fastest a torque drives a free joint
 
-    # Torso and joint readings shared with the quadruped (they read self._torso, self._root_qvel,
-    # self._qpos, self._qvel, self._previous_action): generic, not the quadruped's own.
-
     def __init__(
         self,
         render_mode: str | None = None,
@@ -200,57 +202,45 @@ class BipedWalkEnv(LeggedRobotEnv):
         roll_weight: float = ROLL_WEIGHT,
         extra_alive_bonus: float = EXTRA_ALIVE_BONUS,
     ):
-        super().__init__(render_mode=render_mode, width=width, height=height, camera=camera)
-        self.stance_feedforward = bool(stance_feedforward)
-        self._set_added_reward(fall_penalty, roll_weight, extra_alive_bonus)
-        m = self.model
-        name = lambda kind, n: mujoco.mj_name2id(m, kind, n)  # noqa: E731
-        self._torso = name(mujoco.mjtObj.mjOBJ_BODY, TORSO_BODY)
-        root = name(mujoco.mjtObj.mjOBJ_JOINT, ROOT_JOINT)
-        joints = [name(mujoco.mjtObj.mjOBJ_JOINT, j) for j in JOINTS]
-        self._actuators = np.array([name(mujoco.mjtObj.mjOBJ_ACTUATOR, a) for a in JOINTS])
-        self._feet = np.array([name(mujoco.mjtObj.mjOBJ_GEOM, g) for g in FOOT_GEOMS])
-        self._floor = name(mujoco.mjtObj.mjOBJ_GEOM, FLOOR_GEOM)
-        self._key = name(mujoco.mjtObj.mjOBJ_KEY, STAND_KEY)
-        if min(self._torso, root, *joints, *self._actuators, *self._feet, self._floor, self._key) < 0:
-            raise ValueError(
-                f"{self.MODEL_FILE} lacks an element the env needs (torso, root, joints, actuators, feet, floor, key)."
-            )
-        self._root_qpos, self._root_qvel = int(m.jnt_qposadr[root]), int(m.jnt_dofadr[root])
-        self._qpos = np.array([m.jnt_qposadr[j] for j in joints])
-        self._qvel = np.array([m.jnt_dofadr[j] for j in joints])
-        self.joint_ranges = m.jnt_range[joints].copy()
-        self.total_mass = float(mujoco.mj_getTotalmass(m))
-        self.alive_bonus = 25.0 * self.SAMPLE_TIME / self.FINAL_TIME
+        super().__init__(render_mode, width, height, camera, stance_feedforward, fall_penalty, roll_weight, extra_alive_bonus)
+
+    def _setup(self) -> None:
         self.stand_angles = self.stance_angles(0.0)  # this episode's standing pose, set by reset
-        self.action_space = spaces.Box(-1.0, 1.0, shape=(6,), dtype=np.float32)
-        self.observation_space = spaces.Box(*self._observation_bounds(), dtype=np.float32)
-        self._previous_action = np.zeros(6)
-        self._steps = 0
-        mujoco.mj_resetDataKeyframe(m, self.data, self._key)
-        mujoco.mj_forward(m, self.data)
-        # constant torques that hold the stand pose, added to the agent's when stance_feedforward is on
-        self.feedforward = self.standing_torques() if self.stance_feedforward else np.zeros(6)
+        self._obs = np.zeros(29)
+        self._obs_scale = np.concatenate(
+            [
+                [self.LATERAL_SCALE, self.DESIRED_HEIGHT],
+                [self.LINEAR_VELOCITY_SCALE] * 3,
+                [self.ANGLE_SCALE] * 3,
+                [self.ANGULAR_VELOCITY_SCALE] * 3,
+                [self.JOINT_ANGLE_SCALE] * 6,
+                [self.JOINT_VELOCITY_SCALE] * 6,
+                [1.0] * 6,
+            ]
+        )
+        self._bind_views()
+
+    def _bind_views(self) -> None:
+        super()._bind_views()
+        self._torso_yz = self.data.xipos[self._torso, 1:3]
 
     def standing_torques(self, seconds: float = 2.0) -> np.ndarray:
         """Joint torques (N m, ``JOINTS`` order) that hold the standing pose: what the stance PD
-        (``stand_pd_action(kp=10, kd=0.05)``) settles to, averaged over its last half second, from
-        the keyframe at rest. Computed on a scratch copy: the episode's state is left alone."""
+        (``stand_pd_action`` with ``STAND_GAINS``) settles to, averaged over its last half second,
+        from the keyframe at rest. Computed on a scratch copy: the episode's state is left alone."""
         m, d = self.model, mujoco.MjData(self.model)
         mujoco.mj_resetDataKeyframe(m, d, self._key)
         mujoco.mj_forward(m, d)
-        steps = round(seconds / self.SAMPLE_TIME)
+        steps = round(seconds / self.dt)
+        kp, kd = self.STAND_GAINS
         held = []
         for _ in range(steps):
             q, dq = d.qpos[self._qpos], d.qvel[self._qvel]
-            torque = np.clip(10.0 * (self.stand_angles - q) - 0.05 * dq, -self.TORQUE_LIMIT, self.TORQUE_LIMIT)
+            torque = np.clip(kp * (self.stand_angles - q) - kd * dq, -self.TORQUE_LIMIT, self.TORQUE_LIMIT)
             d.ctrl[self._actuators] = torque
             mujoco.mj_step(m, d, nstep=self.frame_skip)
             held.append(torque)
         return np.mean(held[steps // 4 * 3 :], axis=0)
-
-    def _joint_torques(self, action: np.ndarray) -> np.ndarray:
-        return self.feedforward + self.TORQUE_LIMIT * action  # the motors limit the sum to +/-3 N m
 
     @classmethod
     def _observation_bounds(cls) -> tuple[np.ndarray, np.ndarray]:
@@ -278,16 +268,11 @@ class BipedWalkEnv(LeggedRobotEnv):
             out[i] = corners[:, 2].min()
         return out
 
-    def height_error(self) -> float:
-        """``z_hat = (z - DESIRED_HEIGHT) / DESIRED_HEIGHT``, the torso's scaled height error."""
-        return (self.torso_height - self.DESIRED_HEIGHT) / self.DESIRED_HEIGHT
-
-    def termination_checks(self) -> dict[str, bool]:
-        """Each termination rule (``TERMINATION_RULES``) and whether it holds now."""
-        roll, pitch, yaw = self.torso_orientation_rpy
+    def _termination_checks(self, position: tuple, rpy: tuple) -> dict[str, bool]:
+        roll, pitch, yaw = rpy
         return {
-            "fallen": self.torso_height < self.FALLEN_HEIGHT,
-            "lateral_out_of_bounds": abs(float(self.data.xipos[self._torso][1])) > self.LATERAL_LIMIT,
+            "fallen": position[2] < self.FALLEN_HEIGHT,
+            "lateral_out_of_bounds": abs(position[1]) > self.LATERAL_LIMIT,
             "roll_out_of_bounds": abs(roll) > self.ANGLE_LIMIT,
             "pitch_out_of_bounds": abs(pitch) > self.ANGLE_LIMIT,
             "yaw_out_of_bounds": abs(yaw) > self.ANGLE_LIMIT,
@@ -295,48 +280,34 @@ class BipedWalkEnv(LeggedRobotEnv):
 
     # ------------------------------------------------------------------ gym API pieces
     def _observation(self) -> np.ndarray:
-        _, y, z = self.torso_position
-        roll, pitch, yaw = self.torso_orientation_rpy
-        wx, wy, wz = self.torso_angular_velocity
-        obs = np.concatenate(
-            [
-                [y / self.LATERAL_SCALE, z / self.DESIRED_HEIGHT],
-                self.torso_linear_velocity / self.LINEAR_VELOCITY_SCALE,
-                np.array([yaw, pitch, roll]) / self.ANGLE_SCALE,
-                np.array([wz, wy, wx]) / self.ANGULAR_VELOCITY_SCALE,
-                self.joint_angles / self.JOINT_ANGLE_SCALE,
-                self.joint_velocities / self.JOINT_VELOCITY_SCALE,
-                self._previous_action,
-            ]
+        o, d = self._obs, self.data
+        roll, pitch, yaw = self._rpy()
+        qpos, qvel = self._joint_index
+        parts = (
+            self._torso_yz,
+            self._torso_velocity()[3:],
+            (yaw, pitch, roll),
+            self._torso_rates[::-1],  # z, y, x
+            d.qpos[qpos],
+            d.qvel[qvel],
+            self._previous_action,
         )
-        return obs.astype(np.float32)
+        np.concatenate(parts, out=o)
+        np.divide(o, self._obs_scale, out=o)
+        return o.astype(np.float32)
 
-    def _reward_terms(self, forward_velocity: float, action: np.ndarray) -> dict[str, float]:
-        y = float(self.data.xipos[self._torso][1])
+    def _reward_terms(self, forward_velocity: float, action: np.ndarray, position: tuple, rpy: tuple) -> dict[str, float]:
+        y = position[1]
+        height_error = (position[2] - self.DESIRED_HEIGHT) / self.DESIRED_HEIGHT
         return {
             "forward_velocity": float(forward_velocity),
             "lateral_penalty": -self.LATERAL_WEIGHT * y**2,
-            "height_penalty": -self.HEIGHT_WEIGHT * self.height_error() ** 2,
+            "height_penalty": -self.HEIGHT_WEIGHT * height_error**2,
             "alive_bonus": self.alive_bonus,
-            "control_penalty": -self.CONTROL_WEIGHT * float(np.sum(action**2)),
+            "control_penalty": -self.CONTROL_WEIGHT * float(np.add.reduce(action**2)),
         }
 
-    @staticmethod
-    def _option(options: dict, key: str, size: int) -> np.ndarray | None:
-        if key not in options:
-            return None
-        value = np.asarray(options[key], dtype=float).reshape(-1)
-        if value.shape != (size,) or not np.all(np.isfinite(value)):
-            raise ValueError(f"options[{key!r}] must be {size} finite value(s); got {options[key]!r}.")
-        return value
-
-    def reset(self, *, seed: int | None = None, options: dict | None = None):
-        super().reset(seed=seed)
-        rng = self.np_random
-        options = options or {}
-        unknown = set(options) - {"foot_offset", "torso_velocity"}
-        if unknown:
-            raise ValueError(f"unknown reset options {sorted(unknown)}; the options are 'foot_offset' and 'torso_velocity'.")
+    def _reset_pose(self, rng, options: dict):
         # the original's draws, in its order: random start?, moving start?, velocities, foot offset
         offset, velocity = 0.0, np.zeros(2)
         if rng.random() < self.RANDOM_START_PROBABILITY:
@@ -347,23 +318,7 @@ class BipedWalkEnv(LeggedRobotEnv):
             offset = float(value[0])
         if (value := self._option(options, "torso_velocity", 2)) is not None:
             velocity = value
-        q = self.stance_angles(offset)  # raises ValueError when out of reach
-        if np.any(q < self.joint_ranges[:, 0]) or np.any(q > self.joint_ranges[:, 1]):
-            raise ValueError(
-                f"options['foot_offset'] = {offset} puts a joint outside its range {self.joint_ranges.tolist()}: {q}."
-            )
-        mujoco.mj_resetDataKeyframe(self.model, self.data, self._key)
-        d, r = self.data, self._root_qpos
-        d.qpos[self._qpos] = q
-        d.qpos[r : r + 3] = 0.0
-        d.qpos[r + 3 : r + 7] = (1.0, 0.0, 0.0, 0.0)
-        mujoco.mj_kinematics(self.model, d)
-        d.qpos[r + 2] = -float(np.min(self.foot_heights))  # soles on the floor
-        d.qvel[:] = 0.0
-        d.qvel[self._root_qvel : self._root_qvel + 2] = velocity  # the whole robot moves with the torso
-        d.ctrl[:] = 0.0
-        mujoco.mj_forward(self.model, d)
-        self.stand_angles = q
-        self._previous_action = np.zeros(6)
-        self._steps = 0
-        return self._observation(), self._info(None, None)
+        return self.stance_angles(offset), np.zeros(len(self.JOINTS)), velocity  # stance_angles: ValueError out of reach
+
+    def _after_reset(self, joint_angles: np.ndarray) -> None:
+        self.stand_angles = joint_angles

@@ -8,7 +8,7 @@ import mujoco
 import numpy as np
 from gymnasium import spaces
 
-from .mujoco_base import MujocoLessonEnv, rpy_from_matrix
+from .mujoco_base import MujocoLessonEnv, index_of, rpy_from_matrix
 
 __all__ = ["KinovaBallBalanceEnv", "BallParameters", "hollow_sphere_inertia"]
 
@@ -43,8 +43,9 @@ class KinovaBallBalanceEnv(MujocoLessonEnv):
     Joints 1-5 of the arm are fixed; the agent drives joint 6 (wrist: pitches the plate) and
     joint 7 (hand: rolls the plate) with torques. The arm and plate are gravity-compensated by
     MuJoCo (``gravcomp``), so the agent's torques accelerate the plate and do not have to hold
-    it up. Physics runs at the model's timestep; the agent acts every ``Ts = 0.01 s``, for at
-    most 1000 steps (10 s).
+    it up. Physics runs at the model's timestep (1 ms); the agent acts every ``Ts = 0.01 s``
+    (``dt``, ``frame_skip = 10`` physics steps), for at most 1000 steps (10 s, ``MAX_STEPS``: the
+    registration's time limit truncates the episode there).
 
     **Observation** (``Box(22,)``, float32)
 
@@ -67,7 +68,7 @@ class KinovaBallBalanceEnv(MujocoLessonEnv):
     ``TORQUE_LIMIT`` (N m) on top of the gravity compensation. Actions outside ``[-1, 1]``,
     of the wrong shape or not finite raise ``ValueError``.
 
-    **Reward** ``R = R_ball - R_plate - R_control``, each term in ``info``:
+    **Reward** ``R = R_ball - R_plate - R_control``:
 
     * ``R_ball = exp(-BALL_REWARD_GAIN * d^2)``, ``d`` the ball's distance from the plate
       centre (m): 1 at the centre, 0.98 at 1 cm, 0.84 at 3 cm, 0.61 at 5 cm, 0.14 at 10 cm;
@@ -75,10 +76,16 @@ class KinovaBallBalanceEnv(MujocoLessonEnv):
       relative to its level nominal orientation;
     * ``R_control = CONTROL_PENALTY * (tau6^2 + tau7^2)`` in N m.
 
-    A centred ball on a level, quiet plate earns about 1 per step, 1000 per episode.
+    ``info`` holds each term with its sign, as every course env does (``REWARD_TERMS``; they
+    sum to the reward): ``ball_reward = R_ball``, ``plate_penalty = -R_plate``,
+    ``control_penalty = -R_control``; and the three magnitudes ``R_ball``, ``R_plate``,
+    ``R_control`` of the formula. A centred ball on a level, quiet plate earns about 1 per
+    step, 1000 per episode.
 
     **Termination**: the ball leaves the plate (its centre is outside the plate's square, or
-    it has fallen below the plate's top surface). Truncation after 1000 steps.
+    it has fallen below the plate's top surface). Truncation after 1000 steps, by the
+    registration's ``TimeLimit``. ``info`` also holds ``ball_position`` (the ball's x, y on the
+    plate, m), ``plate_angles`` (roll, pitch, yaw, rad) and ``time``.
 
     **Reset**: joints 6 and 7 at -65 deg and -90 deg, each plus a uniform +/- 5 deg; the ball
     at rest on the plate at ``(x0, y0)`` uniform in ``[-0.1, 0.1]`` m from the centre, or at
@@ -93,8 +100,10 @@ class KinovaBallBalanceEnv(MujocoLessonEnv):
     """
 
     MODEL_FILE = "kinova_gen3/ball_balance.xml"
-    SAMPLE_TIME = 0.01  # s, agent step
-    MAX_STEPS = 1000  # 10 s
+    SAMPLE_TIME = 0.01  # s, agent step Ts (dt)
+    FINAL_TIME = 10.0  # s, episode length
+    MAX_STEPS = 1000  # the registration's time limit
+    REWARD_TERMS = ("ball_reward", "plate_penalty", "control_penalty")
     TORQUE_LIMIT = 1.0  # N m at |action| = 1, on top of gravity compensation
     Q6_NOMINAL, Q7_NOMINAL = math.radians(-65.0), math.radians(-90.0)
     JOINT_RESET_RANGE = math.radians(5.0)  # uniform +/- around the nominal angles
@@ -117,7 +126,6 @@ class KinovaBallBalanceEnv(MujocoLessonEnv):
         height: int = 480,
     ):
         super().__init__(render_mode=render_mode, width=width, height=height)
-        self._ball_cache = (None, None)
         if not (0.005 <= ball_radius <= 0.06):
             raise ValueError(f"ball_radius must be in [0.005, 0.06] m, got {ball_radius}.")
         if not (0.0005 <= ball_mass <= 0.5):
@@ -131,23 +139,20 @@ class KinovaBallBalanceEnv(MujocoLessonEnv):
             if not (0.0 < low <= high and np.isfinite(high)):
                 raise ValueError(f"{label} must be (low, high) factors of the nominal value with 0 < low <= high; got {given!r}.")
             ranges[label] = (low, high)
-        m = self.model
-        name = lambda kind, n: mujoco.mj_name2id(m, kind, n)  # noqa: E731
-        self._plate = name(mujoco.mjtObj.mjOBJ_BODY, PLATE_BODY)
-        self._site = name(mujoco.mjtObj.mjOBJ_SITE, PLATE_SITE)
-        self._ball = name(mujoco.mjtObj.mjOBJ_BODY, BALL_BODY)
-        self._ball_geom = name(mujoco.mjtObj.mjOBJ_GEOM, BALL_GEOM)
-        if self._ball_geom < 0:
+        m, obj = self.model, mujoco.mjtObj
+        self._plate = self._id(obj.mjOBJ_BODY, PLATE_BODY)
+        self._site = self._id(obj.mjOBJ_SITE, PLATE_SITE)
+        self._ball = self._id(obj.mjOBJ_BODY, BALL_BODY)
+        self._ball_geom = mujoco.mj_name2id(m, obj.mjOBJ_GEOM, BALL_GEOM)
+        if self._ball_geom < 0:  # an unnamed ball geom: the ball body's first
             self._ball_geom = int(np.nonzero(m.geom_bodyid == self._ball)[0][0])
-        ball_joint = name(mujoco.mjtObj.mjOBJ_JOINT, BALL_JOINT)
+        ball_joint = self._id(obj.mjOBJ_JOINT, BALL_JOINT)
         self._ball_qpos = m.jnt_qposadr[ball_joint]
         self._ball_qvel = m.jnt_dofadr[ball_joint]
-        joints = [name(mujoco.mjtObj.mjOBJ_JOINT, j) for j in (WRIST_JOINT, HAND_JOINT)]
+        joints = [self._id(obj.mjOBJ_JOINT, j) for j in (WRIST_JOINT, HAND_JOINT)]
         self._arm_qpos = np.array([m.jnt_qposadr[j] for j in joints])
         self._arm_qvel = np.array([m.jnt_dofadr[j] for j in joints])
-        self._actuators = np.array([name(mujoco.mjtObj.mjOBJ_ACTUATOR, a) for a in (WRIST_ACTUATOR, HAND_ACTUATOR)])
-        if min(self._plate, self._site, self._ball, *joints, *self._actuators) < 0:
-            raise ValueError(f"{self.MODEL_FILE} lacks a named element the env needs (plate, ball, joints 6/7, actuators).")
+        self._actuators = np.array([self._id(obj.mjOBJ_ACTUATOR, a) for a in (WRIST_ACTUATOR, HAND_ACTUATOR)])
         self.plate_half_size = float(m.geom_size[np.nonzero(m.geom_bodyid == self._plate)[0][0]][0])
         self.nominal_radius, self.nominal_mass = float(ball_radius), float(ball_mass)
         self.randomize_ball, self.ball_randomization = bool(randomize_ball), float(ball_randomization)
@@ -162,12 +167,21 @@ class KinovaBallBalanceEnv(MujocoLessonEnv):
             m.dof_invweight0[self._ball_dofs].copy(),
         )
         self._set_ball(self.nominal_radius, self.nominal_mass)
-        self._key = name(mujoco.mjtObj.mjOBJ_KEY, NOMINAL_KEY)
+        self._key = mujoco.mj_name2id(m, obj.mjOBJ_KEY, NOMINAL_KEY)  # optional: else the model's reference pose
         self._nominal_plate_rot = self._plate_rotation_at(self.Q6_NOMINAL, self.Q7_NOMINAL)
         self.action_space = spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
         self.observation_space = spaces.Box(*self._observation_bounds(), dtype=np.float32)
         self._last_torque = np.zeros(2)
-        self._steps = 0
+        self._arm_index = (index_of(self._arm_qpos), index_of(self._arm_qvel))
+        self._obs = np.zeros(22)
+        self._vel6, self._omega, self._qdot = np.zeros(6), np.zeros(4), np.zeros(4)
+        self._ball_columns = np.zeros((3, 3))
+        self._bind_views()
+
+    def _bind_views(self) -> None:
+        super()._bind_views()
+        self._plate_quat = self.data.xquat[self._plate]
+        self._ball_velocity = self.data.qvel[self._ball_qvel : self._ball_qvel + 3]
 
     def _edit_spec(self, spec: mujoco.MjSpec) -> None:
         # Gravity compensation of the arm and plate, not of the ball: MuJoCo applies it at every
@@ -222,11 +236,13 @@ class KinovaBallBalanceEnv(MujocoLessonEnv):
 
     @property
     def joint_angles(self) -> np.ndarray:
-        return self.data.qpos[self._arm_qpos].copy()
+        """Angles of joints 6 and 7, rad."""
+        return self.data.qpos[self._arm_index[0]].copy()
 
     @property
     def joint_velocities(self) -> np.ndarray:
-        return self.data.qvel[self._arm_qvel].copy()
+        """Velocities of joints 6 and 7, rad/s."""
+        return self.data.qvel[self._arm_index[1]].copy()
 
     def plate_frame(self) -> tuple[np.ndarray, np.ndarray]:
         """Position of the plate's top-surface centre and the plate's rotation matrix."""
@@ -234,70 +250,68 @@ class KinovaBallBalanceEnv(MujocoLessonEnv):
 
     def ball_on_plate(self) -> tuple[np.ndarray, np.ndarray]:
         """Ball centre (x, y, z) in the plate frame, from the top-surface centre, and its rate."""
-        key = self.data.qpos.tobytes() + self.data.qvel.tobytes()
-        if self._ball_cache[0] != key:  # computed once per state: observation, reward, termination share it
-            self._ball_cache = (key, self._compute_ball_on_plate())
-        rel, rate = self._ball_cache[1]
-        return rel.copy(), rate.copy()
-
-    def _compute_ball_on_plate(self) -> tuple[np.ndarray, np.ndarray]:
-        p_site, rot = self.plate_frame()
-        rel = rot.T @ (self.data.xpos[self._ball] - p_site)
-        vel6 = np.zeros(6)
-        mujoco.mj_objectVelocity(self.model, self.data, mujoco.mjtObj.mjOBJ_SITE, self._site, vel6, 0)
-        omega_world, v_site = vel6[:3], vel6[3:]
-        v_ball = self.data.qvel[self._ball_qvel : self._ball_qvel + 3]
-        w = rot.T @ omega_world  # plate's angular velocity in its own frame
-        w_cross_rel = np.array([w[1] * rel[2] - w[2] * rel[1], w[2] * rel[0] - w[0] * rel[2], w[0] * rel[1] - w[1] * rel[0]])
-        rate = rot.T @ (v_ball - v_site) - w_cross_rel  # d/dt of the plate-frame position
+        d, cols = self.data, self._ball_columns
+        rot = d.xmat[self._plate].reshape(3, 3).copy()
+        site = d.site_xpos[self._site]
+        vel6 = self._vel6
+        mujoco.mj_objectVelocity(self.model, d, mujoco.mjtObj.mjOBJ_SITE, self._site, vel6, 0)  # angular, linear
+        # three vectors into the plate's frame at once: the ball's offset, the plate's angular
+        # velocity and the ball's velocity relative to the plate centre's
+        np.subtract(d.xpos[self._ball], site, out=cols[:, 0])
+        cols[:, 1] = vel6[:3]
+        np.subtract(self._ball_velocity, vel6[3:], out=cols[:, 2])
+        local = rot.T @ cols
+        rel = local[:, 0]
+        (r0, r1, r2), (w0, w1, w2) = rel.tolist(), local[:, 1].tolist()  # w: the plate's angular velocity, own frame
+        rate = local[:, 2] - np.array([w1 * r2 - w2 * r1, w2 * r0 - w0 * r2, w0 * r1 - w1 * r0])  # d/dt of rel
         return rel, rate
 
     def plate_angles(self) -> np.ndarray:
         """Roll, pitch, yaw (rad) of the plate relative to its level nominal orientation."""
         return rpy_from_matrix(self._nominal_plate_rot.T @ self.data.xmat[self._plate].reshape(3, 3))
 
-    def _plate_quaternion_and_rate(self) -> tuple[np.ndarray, np.ndarray]:
-        q = self.data.xquat[self._plate].copy()
-        vel6 = np.zeros(6)
-        mujoco.mj_objectVelocity(self.model, self.data, mujoco.mjtObj.mjOBJ_BODY, self._plate, vel6, 1)
-        omega_local = vel6[:3]
-        qdot = np.zeros(4)
-        mujoco.mju_mulQuat(qdot, q, np.array([0.0, *omega_local]))
-        return q, 0.5 * qdot
+    def _plate_quaternion_rate(self) -> np.ndarray:
+        """The time derivative of the plate's quaternion (``xquat``), 1/s."""
+        vel6, omega, qdot = self._vel6, self._omega, self._qdot
+        mujoco.mj_objectVelocity(self.model, self.data, mujoco.mjtObj.mjOBJ_BODY, self._plate, vel6, 1)  # local frame
+        omega[1:] = vel6[:3]  # (0, w): the angular velocity as a quaternion
+        mujoco.mju_mulQuat(qdot, self._plate_quat, omega)
+        return 0.5 * qdot
 
     # ------------------------------------------------------------------ gym API pieces
-    def _observation(self) -> np.ndarray:
-        q6, q7 = self.joint_angles
-        rel, rate = self.ball_on_plate()
-        quat, quat_rate = self._plate_quaternion_and_rate()
-        obs = np.concatenate(
-            [
-                [math.sin(q6), math.cos(q6), math.sin(q7), math.cos(q7)],
-                self.joint_velocities,
-                rel[:2],
-                rate[:2],
-                quat,
-                quat_rate,
-                self._last_torque,
-                [self.ball_radius, self.ball_mass],
-            ]
+    def _observation(self, ball: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
+        """The observation; ``ball``: :meth:`ball_on_plate` of the current state, when known."""
+        d = self.data
+        q6, q7 = d.qpos[self._arm_index[0]].tolist()
+        rel, rate = self.ball_on_plate() if ball is None else ball
+        parts = (
+            (math.sin(q6), math.cos(q6), math.sin(q7), math.cos(q7)),
+            d.qvel[self._arm_index[1]],
+            rel[:2],
+            rate[:2],
+            self._plate_quat,
+            self._plate_quaternion_rate(),
+            self._last_torque,
+            (self.ball_radius, self.ball_mass),
         )
-        return obs.astype(np.float32)
+        return np.concatenate(parts, out=self._obs).astype(np.float32)
 
-    def _reward_terms(self, torque: np.ndarray) -> dict[str, float]:
-        rel, _ = self.ball_on_plate()
+    def _reward_terms(self, torque: np.ndarray, rel: np.ndarray, angles: np.ndarray) -> dict[str, float]:
+        """``R_ball``, ``R_plate``, ``R_control`` (the formula's magnitudes)."""
         d2 = float(rel[0] ** 2 + rel[1] ** 2)
-        angles = self.plate_angles()
         return {
             "R_ball": math.exp(-self.BALL_REWARD_GAIN * d2),
-            "R_plate": self.PLATE_PENALTY * float(np.sum(angles**2)),
-            "R_control": self.CONTROL_PENALTY * float(np.sum(torque**2)),
+            "R_plate": self.PLATE_PENALTY * float(np.add.reduce(angles**2)),
+            "R_control": self.CONTROL_PENALTY * float(np.add.reduce(torque**2)),
         }
 
-    def ball_off_plate(self) -> bool:
-        rel, _ = self.ball_on_plate()
+    def _off_plate(self, rel: np.ndarray) -> bool:
         h = self.plate_half_size
         return bool(abs(rel[0]) > h or abs(rel[1]) > h or rel[2] < 0.0)
+
+    def ball_off_plate(self) -> bool:
+        """Whether the ball has left the plate: its centre outside the plate's square or below its top."""
+        return self._off_plate(self.ball_on_plate()[0])
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
@@ -330,25 +344,24 @@ class KinovaBallBalanceEnv(MujocoLessonEnv):
         self.data.ctrl[:] = 0.0
         mujoco.mj_forward(self.model, self.data)
         self._last_torque = np.zeros(2)
-        self._steps = 0
-        return self._observation(), self._info(None)
-
-    def _info(self, terms: dict | None) -> dict:
-        rel, _ = self.ball_on_plate()
-        info = {"ball_position": rel[:2].copy(), "plate_angles": self.plate_angles(), "time": self.time}
-        if terms:
-            info.update(terms)
-        return info
+        ball = self.ball_on_plate()
+        info = {"ball_position": ball[0][:2].copy(), "plate_angles": self.plate_angles(), "time": self.time}
+        return self._observation(ball), info
 
     def step(self, action):
         a = self._checked(action)
         torque = self.TORQUE_LIMIT * a
         self.data.ctrl[self._actuators] = torque
         self._simulate()
-        self._steps += 1
         self._last_torque = torque
-        terms = self._reward_terms(torque)
-        reward = terms["R_ball"] - terms["R_plate"] - terms["R_control"]
-        terminated = self.ball_off_plate()
-        truncated = self._steps >= self.MAX_STEPS and not terminated
-        return self._observation(), reward, terminated, truncated, self._info(terms)
+        ball = self.ball_on_plate()
+        rel = ball[0]
+        angles = self.plate_angles()
+        terms = self._reward_terms(torque, rel, angles)
+        r_ball, r_plate, r_control = terms["R_ball"], terms["R_plate"], terms["R_control"]
+        signed = {"ball_reward": r_ball, "plate_penalty": -r_plate, "control_penalty": -r_control}
+        reward = float(sum(signed.values()))  # = R_ball - R_plate - R_control, exactly
+        info = {"ball_position": rel[:2].copy(), "plate_angles": angles, "time": float(self.data.time)}
+        info.update(terms)
+        info.update(signed)
+        return self._observation(ball), reward, self._off_plate(rel), False, info

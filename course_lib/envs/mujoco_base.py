@@ -1,5 +1,5 @@
 """What the MuJoCo lessons share: loading a model from ``models/``, an agent step made of
-several physics steps, the previous action, warnings checks and headless rendering."""
+several physics steps, action and stability checks, name lookups and headless rendering."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ import gymnasium as gym
 import mujoco
 import numpy as np
 
-from ._checks import check_action
+from ._checks import ActionChecker
 
 __all__ = ["MODELS_DIR", "model_path", "rpy_from_matrix", "MujocoLessonEnv"]
 
@@ -26,26 +26,54 @@ def model_path(relative: str) -> pathlib.Path:
     return path
 
 
-def rpy_from_matrix(r: np.ndarray) -> np.ndarray:
-    """Roll, pitch, yaw (rad): z-y-x Euler angles of a rotation matrix."""
-    roll = math.atan2(r[2, 1], r[2, 2])
-    pitch = math.asin(max(-1.0, min(1.0, -r[2, 0])))
-    yaw = math.atan2(r[1, 0], r[0, 0])
-    return np.array([roll, pitch, yaw])
+def rpy_from_matrix(r) -> np.ndarray:
+    """Roll, pitch, yaw (rad): z-y-x Euler angles of a rotation matrix (3 x 3, or its 9 entries row by row)."""
+    return np.array(_rpy(np.asarray(r, dtype=float).reshape(-1).tolist()))
+
+
+def _rpy(r: list[float]) -> tuple[float, float, float]:
+    """:func:`rpy_from_matrix` of a matrix given as its 9 entries (a list, row by row)."""
+    return math.atan2(r[7], r[8]), math.asin(max(-1.0, min(1.0, -r[6]))), math.atan2(r[3], r[0])
+
+
+def index_of(addresses) -> slice | np.ndarray:
+    """A slice for consecutive ascending addresses (indexing with it is a view), else the array."""
+    a = np.asarray(addresses, dtype=int).reshape(-1)
+    if a.size and np.array_equal(a, np.arange(a[0], a[0] + a.size)):
+        return slice(int(a[0]), int(a[0]) + a.size)
+    return a
 
 
 class MujocoLessonEnv(gym.Env):
     """Base of the MuJoCo lesson envs.
 
-    Subclasses set ``MODEL_FILE`` (relative to ``models/``), ``SAMPLE_TIME`` (agent step, s)
-    and implement ``_observation()``, ``_apply_action(action)`` (write ``data.ctrl`` /
-    ``qfrc_applied`` from a checked action), ``_reward() -> (reward, terms)``,
-    ``_terminated()`` and ``_reset_state(options)``.
+    A subclass sets ``MODEL_FILE`` (relative to ``models/``), ``SAMPLE_TIME`` (the agent step, s,
+    a whole number of the model's timesteps), ``MAX_STEPS`` (the time limit it is registered with,
+    in agent steps) and ``REWARD_TERMS`` (the ``info`` keys of the reward's terms: each is what it
+    adds to the reward, so that they sum to it), and implements Gymnasium's ``reset`` and ``step``
+    with these pieces:
+
+    * ``_edit_spec(spec)``: change the model before it is compiled (default: nothing);
+    * ``_checked(action)``: the action as a float64 array; ``ValueError`` for a wrong shape, NaN
+      or a value outside the action space;
+    * ``_simulate()``: one agent step of physics. It calls ``_advance()`` (``frame_skip`` calls
+      of ``mj_step``; a subclass that reads something after each physics step overrides it),
+      then recomputes the positions, frames and velocities of the new state (``mj_step`` leaves
+      them at the state before its last integration) and raises ``RuntimeError`` if the
+      simulation became unstable;
+    * ``_id(kind, name)``: a model element's id, or a ``ValueError`` that names what is missing.
+
+    Time, in Gymnasium's MuJoCo names: ``dt`` (s per agent step, ``model.opt.timestep *
+    frame_skip``), ``frame_skip`` (physics steps per agent step) and ``time`` (s since the reset,
+    ``data.time``). The episode's time limit is the registration's (Gymnasium's ``TimeLimit``
+    truncates after ``MAX_STEPS`` steps); the env itself never truncates.
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 50}
     MODEL_FILE: str = ""
     SAMPLE_TIME: float = 0.01
+    MAX_STEPS: int = 0
+    REWARD_TERMS: tuple[str, ...] = ()
 
     def __init__(self, render_mode: str | None = None, width: int = 640, height: int = 480, camera: str | int | None = None):
         if render_mode not in (None, "rgb_array"):
@@ -64,24 +92,68 @@ class MujocoLessonEnv(gym.Env):
         self._camera = camera
         self._renderer = None
         self.metadata = {**self.metadata, "render_fps": round(1.0 / self.SAMPLE_TIME)}
+        self._checker = None
+        self._warnings = self.data.warning.number  # set again by _bind_views, which subclasses call
+
+    def _bind_views(self) -> None:
+        """The views into ``self.data`` that the env reads at every step (MjData's arrays keep their
+        memory). Called at construction and after unpickling or ``copy.deepcopy``, which copy the
+        data; a subclass that keeps views of its own extends it."""
+        self._warnings = self.data.warning.number  # MuJoCo's warning counters
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
+        self._bind_views()
+
+    @property
+    def dt(self) -> float:
+        """Seconds per agent step: ``model.opt.timestep * frame_skip`` (``SAMPLE_TIME``)."""
+        return self.model.opt.timestep * self.frame_skip
+
+    @property
+    def time(self) -> float:
+        """Simulated seconds since the reset."""
+        return float(self.data.time)
 
     def _edit_spec(self, spec: mujoco.MjSpec) -> None:
         """Change the model before it is compiled (e.g. gravity compensation); default: none."""
 
+    def _id(self, kind: mujoco.mjtObj, name: str) -> int:
+        """Id of the model element ``name`` of type ``kind``; ``ValueError`` when the model lacks it."""
+        i = mujoco.mj_name2id(self.model, kind, name)
+        if i < 0:
+            what = kind.name.removeprefix("mjOBJ_").lower()
+            raise ValueError(f"{self.MODEL_FILE} has no {what} named {name!r}, which {type(self).__name__} needs.")
+        return i
+
     # ------------------------------------------------------------------ shared mechanics
     def _checked(self, action) -> np.ndarray:
-        return check_action(self.action_space, action, type(self).__name__)
+        checker = self._checker
+        if checker is None or checker.space is not self.action_space:  # made at the first step
+            checker = self._checker = ActionChecker(self.action_space, type(self).__name__)
+        return checker(action)
+
+    def _advance(self) -> None:
+        """``frame_skip`` physics steps."""
+        mujoco.mj_step(self.model, self.data, nstep=self.frame_skip)
 
     def _simulate(self) -> None:
-        """Advance the physics by one agent step; fail loudly if MuJoCo became unstable."""
-        mujoco.mj_step(self.model, self.data, nstep=self.frame_skip)
-        mujoco.mj_forward(self.model, self.data)  # positions, velocities, contacts of the new state
-        if not np.all(np.isfinite(self.data.qpos)) or self.data.warning[mujoco.mjtWarning.mjWARN_BADQACC].number:
-            raise RuntimeError(f"{type(self).__name__}: the simulation became unstable (NaN or bad acceleration). Reset the env.")
+        """Advance the physics by one agent step; fail loudly if MuJoCo became unstable.
 
-    @property
-    def time(self) -> float:
-        return float(self.data.time)
+        After ``mj_step`` the positions, frames and velocities (``xpos``, ``xmat``, ``site_xpos``,
+        ``cvel``, ...) are those of the state before the last integration; they are recomputed
+        here for the new state (kinematics, centre-of-mass quantities and velocities: what the
+        observation, reward and termination read). Contacts, constraint forces and accelerations
+        stay those of the last physics step; ``mj_forward`` gives them for the new state.
+        """
+        m, d = self.model, self.data
+        self._advance()
+        mujoco.mj_kinematics(m, d)
+        mujoco.mj_comPos(m, d)
+        mujoco.mj_comVel(m, d)
+        # a qpos sum that is not finite: NaN or inf in qpos
+        if not math.isfinite(d.qpos.sum()) or self._warnings[mujoco.mjtWarning.mjWARN_BADQACC]:
+            raise RuntimeError(f"{type(self).__name__}: the simulation became unstable (NaN or bad acceleration). Reset the env.")
 
     def render(self):
         if self.render_mode != "rgb_array":
@@ -89,6 +161,7 @@ class MujocoLessonEnv(gym.Env):
         if self._renderer is None:
             height, width = self._render_size
             self._renderer = mujoco.Renderer(self.model, height=height, width=width)
+        mujoco.mj_camlight(self.model, self.data)  # cameras and lights of the current state
         cam = self._camera if self._camera is not None else -1
         self._renderer.update_scene(self.data, camera=cam)
         return self._renderer.render()

@@ -6,9 +6,8 @@ import math
 
 import mujoco
 import numpy as np
-from gymnasium import spaces
 
-from .legged import LeggedRobotEnv
+from .legged import LeggedRobotEnv, stand_pd_action
 
 __all__ = ["QuadrupedWalkEnv", "LEGS", "JOINTS", "TERMINATION_RULES", "stand_pd_action"]
 
@@ -17,12 +16,9 @@ LEGS = ("front_left", "front_right", "rear_left", "rear_right")
 JOINTS = tuple(f"{leg}_{part}" for leg in LEGS for part in ("hip", "knee"))  # also the actuator names
 FOOT_GEOMS = tuple(f"{leg}_foot" for leg in LEGS)
 KNEE_SITES = tuple(f"{leg}_knee_site" for leg in LEGS)
-TORSO_BODY = "torso"
-ROOT_JOINT = "root"
 HEAD_SITE, TAIL_SITE = "head", "tail"
-FLOOR_GEOM = "floor"
-STAND_KEY = "stand"
 TRACK_CAMERA = "track"
+FOOT_FORCE_SENSOR = "foot_force"  # the env's contact sensor on each foot: f"{leg}_foot_force"
 
 #: The course's additions to the original's reward (see ``LeggedRobotEnv``), as registered:
 FALL_PENALTY = 100.0  # paid once, on a step that ends the episode by a termination rule
@@ -38,6 +34,10 @@ TERMINATION_RULES = (
     "pitch_out_of_bounds",
     "yaw_out_of_bounds",
 )
+#: The original's reward terms, ``info`` keys with their signs, in the order they are summed.
+ORIGINAL_REWARD_TERMS = ("forward_velocity", "alive_bonus", "height_penalty", "pitch_penalty", "control_penalty")
+
+_XZY = np.array([3, 5, 4])  # the linear velocity's x, z, y in mj_objectVelocity's 6-vector
 
 
 class QuadrupedWalkEnv(LeggedRobotEnv):
@@ -51,7 +51,8 @@ class QuadrupedWalkEnv(LeggedRobotEnv):
     ``2 L cos(0.8234) + 0.025 = 0.5008`` m above the floor. The original's robot stands at
     0.75 m; this one is scaled by 2/3, and so are the desired height (0.50 m) and the fallen
     height (1/3 m, the original's 0.5 m). The agent acts every ``Ts = 0.025`` s (5 physics
-    steps of 5 ms) for at most ``Tf = 10`` s, 400 steps: the env truncates itself at 400.
+    steps of 5 ms: ``dt``, ``frame_skip = 5``) for at most ``Tf = 10`` s, 400 steps
+    (``MAX_STEPS``: the registration's time limit truncates the episode there).
 
     Axes: MuJoCo's world is z-up (x forward, y to the left); the original's is y-up (x forward,
     y vertical, z lateral). The observation keeps the original's order with z and y swapped
@@ -84,10 +85,8 @@ class QuadrupedWalkEnv(LeggedRobotEnv):
 
     The quaternion's vector part is divided by the sines of half the termination angles
     (``QUATERNION_SCALE``: roll, pitch, yaw limits), so that a tilt to a termination limit about
-    one axis reads +/-1. Fed raw, a roll to the +/-10 deg limit is an input of only 0.087: DDPG
-    learned a fast gait that kept tipping over sideways, since the quantity that ends the episode
-    was nearly invisible to its networks next to inputs of order 1. ``w`` stays as it is (1
-    level, above 0.98 in every state the rules let through).
+    one axis reads +/-1 (fed raw, a roll to the +/-10 deg limit would read 0.087). ``w`` stays as
+    it is (1 level, above 0.98 in every state the rules let through).
 
     At the standing pose the height entry is 1.0016, the quaternion (1, 0, 0, 0), the hip and
     knee entries -0.262 and 0.524, and, once the robot stands on its feet, each foot's normal
@@ -99,9 +98,9 @@ class QuadrupedWalkEnv(LeggedRobotEnv):
     (front_left hip, front_left knee, front_right hip, ...), times ``TORQUE_LIMIT = 10`` N m,
     plus (``stance_feedforward=True``, the default) the constant torques that hold the stand pose
     (:meth:`standing_torques`), like lesson 1's gravity compensation; the motors limit the sum to
-    +/-10 N m. Without the feed-forward a zero action collapses the robot in 0.2 s and DDPG stayed
-    at ~9-step episodes for its first 1000 episodes; with it a zero action holds for about 1 s.
-    Actions outside ``[-1, 1]``, of the wrong shape or not finite raise ``ValueError``.
+    +/-10 N m. Without the feed-forward a zero action collapses the robot in 0.2 s; with it a
+    zero action holds for about 1 s. Actions outside ``[-1, 1]``, of the wrong shape or not
+    finite raise ``ValueError``.
 
     **Reward** ``r = v_x + 25 Ts/Tf - 50 h_err^2 - 20 theta^2 - 0.02 sum_i u_i(t-1)^2``; each
     term is in ``info`` with its sign, and the terms sum to the reward:
@@ -126,7 +125,7 @@ class QuadrupedWalkEnv(LeggedRobotEnv):
       ``|pitch| > 0.1745``, ``|yaw| > 0.3491`` rad. Angles are z-y-x (yaw-pitch-roll) Euler
       angles of the torso: roll about x, pitch about y (positive: nose down), yaw about z.
 
-    Truncation after 400 steps (10 s).
+    Truncation after 400 steps (10 s), by the registration's ``TimeLimit``.
 
     **Reset**: the ``stand`` keyframe with every joint angle moved by a uniform
     ``+/- JOINT_ANGLE_NOISE = 0.05`` rad and every joint velocity drawn uniform in
@@ -138,19 +137,27 @@ class QuadrupedWalkEnv(LeggedRobotEnv):
     **Torque authority**: holding the stand pose statically takes 5.30 N m at the front knees,
     4.14 N m at the rear knees and 0.57 N m at the hips (``standing_torques()``), about half the
     10 N m limit. With zero torques the robot collapses (``fallen`` after about 0.2 s);
-    ``stand_pd_action`` with those torques as feedforward holds it at 0.500 m for the whole
-    episode from every random reset tried (50 of 50, peak 7.9 N m, return about 17.4).
+    :meth:`stand_pd_action` (``STAND_GAINS``: ``kp = 40`` N m/rad, ``kd = 1`` N m s/rad) with
+    those torques as feedforward holds it at 0.500 m for the whole episode from random resets,
+    with a return of about 17.4 (``models/quadruped/README.md`` has the measurements).
 
     **Arguments**: ``render_mode="rgb_array"`` (headless rendering needs ``MUJOCO_GL=egl`` on
     machines without a display), ``width``, ``height``, ``camera`` (default: the model's
-    ``track`` camera, which follows the torso from the side).
+    ``track`` camera, which follows the torso from the side), ``stance_feedforward``,
+    ``fall_penalty``, ``roll_weight``, ``extra_alive_bonus`` (the course's reward terms, see
+    :class:`~course_lib.envs.legged.LeggedRobotEnv`).
     """
 
     MODEL_FILE = "quadruped/scene.xml"
-    SAMPLE_TIME = 0.025  # s, agent step Ts
-    TERMINATION_RULES = TERMINATION_RULES  # checked in this order
+    SAMPLE_TIME = 0.025  # s, agent step Ts (dt)
     FINAL_TIME = 10.0  # s, episode length Tf
-    MAX_STEPS = 400  # Tf / Ts
+    MAX_STEPS = 400  # Tf / Ts: the registration's time limit
+    JOINTS, FOOT_GEOMS = JOINTS, FOOT_GEOMS
+    TERMINATION_RULES = TERMINATION_RULES  # checked in this order
+    ORIGINAL_REWARD_TERMS = ORIGINAL_REWARD_TERMS
+    REWARD_TERMS = (*ORIGINAL_REWARD_TERMS, *LeggedRobotEnv.ADDED_REWARD_TERMS)
+    RESET_OPTIONS = ("joint_angles", "joint_velocities")
+    STAND_GAINS = (40.0, 1.0)  # kp (N m/rad), kd (N m s/rad) of stand_pd_action
     TORQUE_LIMIT = 10.0  # N m at |action| = 1
     STAND_HIP, STAND_KNEE = -0.8234, 1.6468  # rad, the original's initial angles
     DESIRED_HEIGHT = 0.50  # m, 2/3 of the original's 0.75 m
@@ -179,46 +186,93 @@ class QuadrupedWalkEnv(LeggedRobotEnv):
         roll_weight: float = ROLL_WEIGHT,
         extra_alive_bonus: float = EXTRA_ALIVE_BONUS,
     ):
-        super().__init__(render_mode=render_mode, width=width, height=height, camera=camera)
-        self.stance_feedforward = bool(stance_feedforward)
-        self._set_added_reward(fall_penalty, roll_weight, extra_alive_bonus)
-        m = self.model
-        name = lambda kind, n: mujoco.mj_name2id(m, kind, n)  # noqa: E731
-        self._torso = name(mujoco.mjtObj.mjOBJ_BODY, TORSO_BODY)
-        root = name(mujoco.mjtObj.mjOBJ_JOINT, ROOT_JOINT)
-        joints = [name(mujoco.mjtObj.mjOBJ_JOINT, j) for j in JOINTS]
-        self._actuators = np.array([name(mujoco.mjtObj.mjOBJ_ACTUATOR, a) for a in JOINTS])
-        self._feet = np.array([name(mujoco.mjtObj.mjOBJ_GEOM, g) for g in FOOT_GEOMS])
-        self._knees = np.array([name(mujoco.mjtObj.mjOBJ_SITE, s) for s in KNEE_SITES])
-        self._head = name(mujoco.mjtObj.mjOBJ_SITE, HEAD_SITE)
-        self._tail = name(mujoco.mjtObj.mjOBJ_SITE, TAIL_SITE)
-        self._floor = name(mujoco.mjtObj.mjOBJ_GEOM, FLOOR_GEOM)
-        self._key = name(mujoco.mjtObj.mjOBJ_KEY, STAND_KEY)
-        sites = [*self._knees, self._head, self._tail]
-        if min(self._torso, root, *joints, *self._actuators, *self._feet, *sites, self._floor, self._key) < 0:
-            raise ValueError(
-                f"{self.MODEL_FILE} lacks an element the env needs (torso, root, joints, actuators, feet, sites, floor, key)."
-            )
-        self._root_qpos, self._root_qvel = int(m.jnt_qposadr[root]), int(m.jnt_dofadr[root])
-        self._qpos = np.array([m.jnt_qposadr[j] for j in joints])
-        self._qvel = np.array([m.jnt_dofadr[j] for j in joints])
-        self.joint_ranges = m.jnt_range[joints].copy()
+        super().__init__(render_mode, width, height, camera, stance_feedforward, fall_penalty, roll_weight, extra_alive_bonus)
+
+    def _setup(self) -> None:
+        m, site = self.model, mujoco.mjtObj.mjOBJ_SITE
+        self._knees = np.array([self._id(site, s) for s in KNEE_SITES])
+        self._knee_list = self._knees.tolist()
+        self._head = self._id(site, HEAD_SITE)
+        self._tail = self._id(site, TAIL_SITE)
         self.foot_radius = float(m.geom_size[self._feet[0]][0])
-        self.total_mass = float(mujoco.mj_getTotalmass(m))
         self.force_scale = self.total_mass * float(np.linalg.norm(m.opt.gravity))  # N, the robot's weight
-        self.alive_bonus = 25.0 * self.SAMPLE_TIME / self.FINAL_TIME
         self.stand_angles = np.tile([self.STAND_HIP, self.STAND_KNEE], len(LEGS))
-        self.action_space = spaces.Box(-1.0, 1.0, shape=(8,), dtype=np.float32)
-        self.observation_space = spaces.Box(*self._observation_bounds(), dtype=np.float32)
-        self._contact_force = np.zeros(6)
-        self._leg_of_geom = {int(g): leg for leg, g in enumerate(self._feet)}  # foot geom id -> leg index
-        self._step_foot_forces = np.zeros((len(LEGS), 2))
-        self._previous_action = np.zeros(8)
-        self._steps = 0
-        self._reset_to_key()
-        mujoco.mj_forward(m, self.data)
-        # constant torques that hold the stand pose, added to the agent's when stance_feedforward is on
-        self.feedforward = self.standing_torques() if self.stance_feedforward else np.zeros(8)
+        self._check_foot_contacts()
+        sensor = mujoco.mjtObj.mjOBJ_SENSOR
+        self._force_sensors = [self._id(sensor, f"{leg}_{FOOT_FORCE_SENSOR}") for leg in LEGS]
+        self._history_adr = [int(m.sensor_historyadr[i]) for i in self._force_sensors]
+        n = self.frame_skip
+        if any(m.sensor_history[i][0] != n or m.sensor_dim[i] != 3 for i in self._force_sensors):
+            raise ValueError(f"the foot force sensors must keep {n} samples of 3 values (one per physics step).")
+        # offsets of a sensor's samples (3 values each) from its first value, oldest first, for each cursor
+        self._sample_offsets = [[3 * ((c + 1 + k) % n) for k in range(n)] for c in range(n)]
+        self._step_foot_forces = np.zeros(2 * len(LEGS))  # per leg: normal, friction (N)
+        self._obs = np.zeros(44)
+        self._obs_scale = np.concatenate(
+            [
+                [self.DESIRED_HEIGHT, self.LATERAL_SCALE, 1.0],
+                self.QUATERNION_SCALE,
+                [self.LINEAR_VELOCITY_SCALE] * 3,
+                [self.ANGULAR_VELOCITY_SCALE] * 3,
+                [self.JOINT_ANGLE_SCALE] * 8,
+                [self.JOINT_VELOCITY_SCALE] * 8,
+                [self.force_scale] * 8,
+                [1.0] * 8,
+            ]
+        )
+        if not all(isinstance(index, slice) for index in self._joint_index):
+            raise ValueError(f"{self.MODEL_FILE}: the joints' qpos and qvel addresses must be consecutive, in JOINTS order.")
+        self._bind_views()
+
+    def _bind_views(self) -> None:
+        super()._bind_views()
+        d = self.data
+        self._site_z = d.site_xpos[:, 2]  # the sites' heights
+        # the observation's pieces (before normalisation): views into the data where they can be
+        qpos, qvel = self._joint_index
+        self._obs_parts = [
+            d.xipos[self._torso, 2:0:-1],  # z, y
+            d.xquat[self._torso],
+            None,  # velocity x, z, y: from mj_objectVelocity
+            self._torso_rates,
+            d.qpos[qpos],
+            d.qvel[qvel],
+            None,  # foot forces
+            None,  # previous action
+        ]
+
+    def _edit_spec(self, spec: mujoco.MjSpec) -> None:
+        # One contact sensor per foot (its force with the floor, in the contact frame, as
+        # mj_contactForce gives it) that keeps its value at each of an agent step's physics
+        # steps: the step's average foot forces are read once, after the physics steps.
+        samples = round(self.SAMPLE_TIME / spec.option.timestep)
+        for leg in LEGS:
+            sensor = spec.add_sensor(
+                name=f"{leg}_{FOOT_FORCE_SENSOR}",
+                type=mujoco.mjtSensor.mjSENS_CONTACT,
+                objtype=mujoco.mjtObj.mjOBJ_GEOM,
+                objname=f"{leg}_foot",
+                reftype=mujoco.mjtObj.mjOBJ_GEOM,
+                refname=self.FLOOR_GEOM,
+            )
+            sensor.intprm[0] = 1 << int(mujoco.mjtConDataField.mjCONDATA_FORCE)  # data: the force
+            sensor.intprm[1] = 0  # no reduction: the matching contact itself
+            sensor.intprm[2] = 1  # one contact (a sphere on a plane has one)
+            sensor.nsample = samples
+
+    def _check_foot_contacts(self) -> None:
+        """The foot sensors see every force on a foot when each foot is a sphere that only the
+        floor (a plane) can touch: one contact at most, the sensor's."""
+        m = self.model
+        for g in self._feet:
+            if m.geom_type[g] != mujoco.mjtGeom.mjGEOM_SPHERE:
+                raise ValueError(f"{self.MODEL_FILE}: foot geom {m.geom(g).name!r} must be a sphere.")
+            for other in range(m.ngeom):
+                can_touch = m.geom_contype[g] & m.geom_conaffinity[other] or m.geom_contype[other] & m.geom_conaffinity[g]
+                if other != g and can_touch and other != self._floor:
+                    raise ValueError(f"{self.MODEL_FILE}: only the floor may touch a foot; {m.geom(other).name!r} can.")
+        if m.geom_type[self._floor] != mujoco.mjtGeom.mjGEOM_PLANE or m.npair:
+            raise ValueError(f"{self.MODEL_FILE}: the floor must be a plane and the model without explicit contact pairs.")
 
     @classmethod
     def _observation_bounds(cls) -> tuple[np.ndarray, np.ndarray]:
@@ -236,29 +290,18 @@ class QuadrupedWalkEnv(LeggedRobotEnv):
         return q
 
     # ------------------------------------------------------------------ the robot's state
-    def _reset_to_key(self) -> None:
-        mujoco.mj_resetDataKeyframe(self.model, self.data, self._key)
-
     @property
     def foot_forces(self) -> np.ndarray:
-        """Contact force on each foot now, ``(4, 2)``: normal force and friction force magnitude, N.
+        """Contact force on each foot, ``(4, 2)``: normal force and friction force magnitude, N.
 
-        Summed over the foot's contacts, from ``mj_contactForce`` (the contact frame's first axis
-        is the normal), at the current state.
+        From ``mj_contactForce`` (the contact frame's first axis is the normal), for the contacts
+        of the last physics step (after ``mj_forward``, those of the current state).
         """
-        out = np.zeros((len(LEGS), 2))
         d = self.data
-        if d.ncon == 0:
-            return out
-        f = self._contact_force
-        for i, (g1, g2) in enumerate(d.contact.geom[: d.ncon].tolist()):  # plain Python: few contacts
-            legs = [self._leg_of_geom[g] for g in (g1, g2) if g in self._leg_of_geom]
-            if legs:
-                mujoco.mj_contactForce(self.model, d, i, f)
-                normal, friction = abs(f[0]), math.hypot(f[1], f[2])
-                for leg in legs:
-                    out[leg, 0] += normal
-                    out[leg, 1] += friction
+        out = np.zeros((len(LEGS), 2))
+        for leg, i in enumerate(self._force_sensors):
+            f = d.sensordata[self.model.sensor_adr[i] :][:3].tolist()
+            out[leg] = abs(f[0]), math.hypot(f[1], f[2])
         return out
 
     @property
@@ -266,7 +309,7 @@ class QuadrupedWalkEnv(LeggedRobotEnv):
         """The foot forces (as ``foot_forces``) averaged over the physics steps of the last agent
         step: the contact impulse divided by Ts, what the observation reports. Zero after a reset
         (the feet just touch)."""
-        return self._step_foot_forces.copy()
+        return self._step_foot_forces.reshape(len(LEGS), 2).copy()
 
     @property
     def head_height(self) -> float:
@@ -313,117 +356,63 @@ class QuadrupedWalkEnv(LeggedRobotEnv):
         forces = np.linalg.lstsq(jac[:, base].T, d.qfrc_bias[base], rcond=None)[0]
         return d.qfrc_bias[self._qvel] - jac[:, self._qvel].T @ forces
 
-    def height_error(self) -> float:
-        """Scaled height error ``(z - DESIRED_HEIGHT) / DESIRED_HEIGHT``."""
-        return (self.torso_height - self.DESIRED_HEIGHT) / self.DESIRED_HEIGHT
-
-    def termination_checks(self) -> dict[str, bool]:
-        """Each termination rule (``TERMINATION_RULES``) and whether it holds now."""
-        roll, pitch, yaw = self.torso_orientation_rpy
+    def _termination_checks(self, position: tuple, rpy: tuple) -> dict[str, bool]:
+        roll, pitch, yaw = rpy
+        z = self._site_z.tolist()  # site heights
         return {
-            "fallen": self.torso_height < self.FALLEN_HEIGHT,
-            "head_or_tail_below_ground": self.head_height < 0.0 or self.tail_height < 0.0,
-            "knee_below_ground": bool(np.any(self.knee_heights < 0.0)),
+            "fallen": position[2] < self.FALLEN_HEIGHT,
+            "head_or_tail_below_ground": z[self._head] < 0.0 or z[self._tail] < 0.0,
+            "knee_below_ground": min([z[k] for k in self._knee_list]) < 0.0,
             "roll_out_of_bounds": abs(roll) > self.ROLL_LIMIT,
             "pitch_out_of_bounds": abs(pitch) > self.PITCH_LIMIT,
             "yaw_out_of_bounds": abs(yaw) > self.YAW_LIMIT,
         }
 
     # ------------------------------------------------------------------ gym API pieces
-    def _joint_torques(self, action: np.ndarray) -> np.ndarray:
-        return self.feedforward + self.TORQUE_LIMIT * action  # the motors limit the sum to +/-10 N m
-
-    def _simulate(self) -> None:
-        """The base class's agent step, one physics step at a time to average the foot forces."""
-        total = np.zeros((len(LEGS), 2))
-        for _ in range(self.frame_skip):
-            mujoco.mj_step(self.model, self.data)
-            total += self.foot_forces
-        self._step_foot_forces = total / self.frame_skip
-        # mj_step leaves positions, frames and velocities derived from the state *before* its
-        # last integration; recompute them so the observation and the checks see the new state.
-        mujoco.mj_forward(self.model, self.data)
-        if not np.all(np.isfinite(self.data.qpos)) or self.data.warning[mujoco.mjtWarning.mjWARN_BADQACC].number:
-            raise RuntimeError(f"{type(self).__name__}: the simulation became unstable (NaN or bad acceleration). Reset the env.")
+    def _advance(self) -> None:
+        """The physics steps, then the foot forces averaged over them (from the sensors' samples)."""
+        n = self.frame_skip
+        mujoco.mj_step(self.model, self.data, nstep=n)
+        h = self.data.history.tolist()
+        hypot, offsets, total = math.hypot, self._sample_offsets, []
+        for a in self._history_adr:
+            first = a + 2 + n  # [last time, cursor, n times, n samples]
+            normal = friction = 0.0
+            for k in offsets[int(h[a + 1])]:  # oldest first: the sums of the physics steps, in order
+                j = first + k
+                normal += abs(h[j])
+                friction += hypot(h[j + 1], h[j + 2])
+            total.append(normal)
+            total.append(friction)
+        self._step_foot_forces = np.array(total) / n
 
     def _observation(self) -> np.ndarray:
-        x, y, z = self.torso_position
-        vx, vy, vz = self.torso_linear_velocity
-        obs = np.concatenate(
-            [
-                [z / self.DESIRED_HEIGHT, y / self.LATERAL_SCALE],
-                self.scaled_quaternion(),
-                np.array([vx, vz, vy]) / self.LINEAR_VELOCITY_SCALE,
-                self.torso_angular_velocity / self.ANGULAR_VELOCITY_SCALE,
-                self.joint_angles / self.JOINT_ANGLE_SCALE,
-                self.joint_velocities / self.JOINT_VELOCITY_SCALE,
-                self._step_foot_forces.reshape(-1) / self.force_scale,
-                self._previous_action,
-            ]
-        )
-        return obs.astype(np.float32)
+        o = self._obs
+        parts = self._obs_parts
+        parts[2] = self._torso_velocity().take(_XZY)
+        parts[6], parts[7] = self._step_foot_forces, self._previous_action
+        np.concatenate(parts, out=o)
+        np.divide(o, self._obs_scale, out=o)
+        return o.astype(np.float32)
 
-    def _reward_terms(self, forward_velocity: float, action: np.ndarray) -> dict[str, float]:
-        pitch = self.torso_orientation_rpy[1]
+    def _reward_terms(self, forward_velocity: float, action: np.ndarray, position: tuple, rpy: tuple) -> dict[str, float]:
+        height_error = (position[2] - self.DESIRED_HEIGHT) / self.DESIRED_HEIGHT
         return {
             "forward_velocity": float(forward_velocity),
             "alive_bonus": self.alive_bonus,
-            "height_penalty": -self.HEIGHT_WEIGHT * self.height_error() ** 2,
-            "pitch_penalty": -self.PITCH_WEIGHT * float(pitch) ** 2,
-            "control_penalty": -self.CONTROL_WEIGHT * float(np.sum(action**2)),
+            "height_penalty": -self.HEIGHT_WEIGHT * height_error**2,
+            "pitch_penalty": -self.PITCH_WEIGHT * rpy[1] ** 2,
+            "control_penalty": -self.CONTROL_WEIGHT * float(np.add.reduce(action**2)),
         }
 
-    def _joint_option(self, options: dict, key: str) -> np.ndarray | None:
-        if key not in options:
-            return None
-        value = np.asarray(options[key], dtype=float).reshape(-1)
-        if value.shape != (8,) or not np.all(np.isfinite(value)):
-            raise ValueError(f"options[{key!r}] must be 8 finite values in joint order {JOINTS}; got {options[key]!r}.")
-        return value
-
-    def reset(self, *, seed: int | None = None, options: dict | None = None):
-        super().reset(seed=seed)
-        rng = self.np_random
-        options = options or {}
-        q = self._joint_option(options, "joint_angles")
-        qd = self._joint_option(options, "joint_velocities")
+    def _reset_pose(self, rng, options: dict):
+        q = self._option(options, "joint_angles", 8)
+        qd = self._option(options, "joint_velocities", 8)
         if q is None:
             q = self.stand_angles + rng.uniform(-self.JOINT_ANGLE_NOISE, self.JOINT_ANGLE_NOISE, 8)
-        elif np.any(q < self.joint_ranges[:, 0]) or np.any(q > self.joint_ranges[:, 1]):
-            raise ValueError(f"options['joint_angles'] must lie within the joint ranges {self.joint_ranges.tolist()}; got {q}.")
         if qd is None:
             qd = rng.uniform(-self.JOINT_VELOCITY_NOISE, self.JOINT_VELOCITY_NOISE, 8)
-        self._reset_to_key()
-        d, r = self.data, self._root_qpos
-        d.qpos[self._qpos] = q
-        d.qpos[r : r + 3] = 0.0
-        d.qpos[r + 3 : r + 7] = (1.0, 0.0, 0.0, 0.0)
-        mujoco.mj_kinematics(self.model, d)
-        d.qpos[r + 2] = -float(np.min(self.foot_heights))  # lowest foot on the floor
-        d.qvel[:] = 0.0
-        d.qvel[self._qvel] = qd
-        d.ctrl[:] = 0.0
-        mujoco.mj_forward(self.model, d)
-        self._previous_action = np.zeros(8)
-        self._step_foot_forces = np.zeros((len(LEGS), 2))
-        self._steps = 0
-        return self._observation(), self._info(None, None)
+        return q, qd, np.zeros(2)
 
-
-def stand_pd_action(
-    env: QuadrupedWalkEnv, kp: float = 40.0, kd: float = 1.0, feedforward: np.ndarray | None = None
-) -> np.ndarray:
-    """A PD controller that holds the joints at the standing angles.
-
-    Torque ``feedforward + kp (q* - q) - kd dq`` (N m, with ``kp`` in N m/rad and ``kd`` in
-    N m s/rad), saturated at the torque limit and returned as a normalised action. Pass
-    ``env.standing_torques()`` (compute it once) as ``feedforward``: the robot
-    then stands at 0.500 m without saturating. Without it the PD alone must make the holding
-    torque from an angle error: at ``kp=40`` the robot sags until the knees saturate and it
-    falls in most episodes; at ``kp=60, kd=1.5`` it stands, 2.6 cm low (which the height
-    penalty makes cost about 0.13 per step, more than the alive bonus). Stiffer gains
-    (``kp >= 100``) oscillate at the agent's 40 Hz and tip the torso over.
-    """
-    ff = 0.0 if feedforward is None else np.asarray(feedforward, dtype=float)
-    tau = ff + kp * (env.stand_angles - env.joint_angles) - kd * env.joint_velocities
-    return np.clip(tau / env.TORQUE_LIMIT, -1.0, 1.0).astype(np.float32)
+    def _after_reset(self, joint_angles: np.ndarray) -> None:
+        self._step_foot_forces = np.zeros(2 * len(LEGS))

@@ -9,7 +9,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from ._checks import check_action
+from ._checks import ActionChecker
 
 __all__ = ["WaterTankEnv", "TankParameters", "watertank_requirement", "watertank_reward"]
 
@@ -69,9 +69,11 @@ class WaterTankEnv(gym.Env):
     """Control the water level of a tank with a pump, after a step in the reference.
 
     The tank follows ``A dH/dt = b V - a sqrt(H)`` with ``a = 2``, ``b = 5``, ``A = 20``
-    (:class:`TankParameters`), integrated with RK4 over each 0.1 s step; the level ``H`` never
-    goes below 0. At ``t = 0`` the reference steps from ``h0 = 1 m`` to ``hf = 2 m``; the tank
-    starts at ``h0``. An episode lasts 10 s (100 steps; no early termination).
+    (:class:`TankParameters`), integrated with RK4 over each 0.1 s step (``dt``, in
+    ``frame_skip = 10`` RK4 steps); the level ``H`` never goes below 0. At ``t = 0`` the reference
+    steps from ``h0 = 1 m`` to ``hf = 2 m``; the tank starts at ``h0``. An episode lasts 10 s
+    (100 steps, ``MAX_STEPS``: the registration's time limit truncates it there; no early
+    termination).
 
     **Observation** (``Box(6,)``, float32)
 
@@ -103,7 +105,8 @@ class WaterTankEnv(gym.Env):
 
     **Info**: ``h`` (level after the step, m), ``t`` (time after the step, s), ``voltage``,
     ``xmin`` and ``xmax`` (the requirement's bounds at ``t``; present when the reward has
-    ``bounds``), and ``reward_penalty`` (the reward, which is all penalty).
+    ``bounds``), and ``reward_penalty`` (the reward, which is all penalty: the one reward term,
+    ``REWARD_TERMS``).
 
     **Arguments**: ``h0``, ``hf`` (levels of the reference step, m), ``reward_fn`` (any
     ``f(h, t) -> float``; ``None`` for the default), ``initial_level_noise`` (standard deviation
@@ -111,8 +114,12 @@ class WaterTankEnv(gym.Env):
     """
 
     metadata = {"render_modes": []}
-    Ts = 0.1  # agent sample time (s)
-    Tf = 10.0  # episode length (s)
+    SAMPLE_TIME = 0.1  # s, agent step (dt)
+    FINAL_TIME = 10.0  # s, episode length
+    MAX_STEPS = 100  # the registration's time limit
+    FRAME_SKIP = 10  # RK4 steps per agent step
+    Ts, Tf = SAMPLE_TIME, FINAL_TIME  # the lesson's names for the same two times
+    REWARD_TERMS = ("reward_penalty",)
     HISTORY = 5  # reference samples in the observation
 
     def __init__(
@@ -132,13 +139,19 @@ class WaterTankEnv(gym.Env):
         self.h0, self.hf = float(h0), float(hf)
         self.reward_fn = reward_fn if reward_fn is not None else watertank_reward(self.h0, self.hf)
         self.initial_level_noise = float(initial_level_noise)
-        self.max_steps = round(self.Tf / self.Ts)
+        self.frame_skip = self.FRAME_SKIP
         p = TankParameters
         self.action_space = spaces.Box(p.v_min, p.v_max, shape=(1,), dtype=np.float32)
         # levels stay within a few tank heights in practice; the bounds are wide on purpose
         self.observation_space = spaces.Box(-100.0, 100.0, shape=(6,), dtype=np.float32)
         self._k = 0
         self._h = self.h0
+        self._check = ActionChecker(self.action_space, "WaterTankEnv")
+
+    @property
+    def dt(self) -> float:
+        """Seconds per agent step (``SAMPLE_TIME``)."""
+        return self.SAMPLE_TIME
 
     # ------------------------------------------------------------------ helpers
     def reference(self, k: int) -> float:
@@ -153,7 +166,7 @@ class WaterTankEnv(gym.Env):
     @property
     def time(self) -> float:
         """Current time (s)."""
-        return round(self._k * self.Ts, 10)
+        return round(self._k * self.SAMPLE_TIME, 10)
 
     def _obs(self) -> np.ndarray:
         refs = [self.reference(self._k - i) for i in range(self.HISTORY)]
@@ -174,13 +187,12 @@ class WaterTankEnv(gym.Env):
         return self._obs(), {"h": self._h, "t": self.time}
 
     def step(self, action):
-        v = float(check_action(self.action_space, action, "WaterTankEnv")[0])
-        self._h = integrate_tank(self._h, v, self.Ts)
+        v = float(self._check(action)[0])
+        self._h = integrate_tank(self._h, v, self.SAMPLE_TIME, self.frame_skip)
         self._k += 1
         t = self.time
         reward = float(self.reward_fn(self._h, t))
         info = {"h": self._h, "t": t, "voltage": v, "reward_penalty": reward}
         if hasattr(self.reward_fn, "bounds"):
             info["xmin"], info["xmax"] = self.reward_fn.bounds(t)
-        truncated = self._k >= self.max_steps
-        return self._obs(), reward, False, truncated, info
+        return self._obs(), reward, False, False, info
