@@ -1,18 +1,17 @@
 """rl-course: continuous-control reinforcement learning lessons on SB3, MuJoCo and Gymnasium.
 
-``import course_lib`` registers every course environment with Gymnasium (``course_lib/...``).
+``import course_lib`` registers every lesson's environment with Gymnasium (``course_lib/...``).
 Torch's settings are the caller's: :func:`configure_torch` sets the course's (the CLI, the
 notebooks and the tests call it).
 """
 
 from __future__ import annotations
 
-from .envs import register_envs
+from .lessons import LESSONS, get_lesson, register_envs
 from .torch_setup import configure_torch
 
 register_envs()
 
-from .lessons import LESSONS, get_lesson  # noqa: E402
 from .pretrained import PretrainedError, load_pretrained  # noqa: E402
 from .training import Evaluator, TrainingOptions, TrainingResult, short_mode, train  # noqa: E402
 

@@ -22,7 +22,9 @@ from gymnasium.utils.env_checker import check_env
 from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
 import course_lib  # noqa: F401  (registers the envs)
-from course_lib.envs import ENV_SPECS
+from course_lib.lessons import env_specs
+
+ENV_SPECS = env_specs()
 
 ENV_IDS = sorted(k for k in gym.registry if k.startswith("course_lib/"))
 ZERO = {"fall_penalty": 0.0, "roll_weight": 0.0, "extra_alive_bonus": 0.0}

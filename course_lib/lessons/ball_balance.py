@@ -5,7 +5,7 @@ from __future__ import annotations
 import gymnasium as gym
 import numpy as np
 
-from ..envs.kinova_ball_balance import BallParameters
+from ..envs.kinova_ball_balance import BallParameters, KinovaBallBalanceEnv
 from .common import episode_series, fix_random_streams, lesson_helpers, restore_random_streams
 from .record import Bar, Lesson
 
@@ -340,6 +340,8 @@ _BALL_VIEW = {"target_body": "plate", "distance": 1.1, "direction": (0.6, -1.0, 
 _BALL_PLOTS = {"ball on the plate (m)": ["obs/ball_x", "obs/ball_y"], "torques (normalised)": ["action/tau6", "action/tau7"]}
 _BALL_LESSON = {
     "env_id": "course_lib/KinovaBallBalance-v0",
+    "entry_point": "course_lib.envs.kinova_ball_balance:KinovaBallBalanceEnv",
+    "max_episode_steps": KinovaBallBalanceEnv.MAX_STEPS,
     "algorithm": "sac",
     "notebook": "01_ball_balance_sac.ipynb",
     "simulate": simulate,

@@ -10,7 +10,6 @@ import gymnasium as gym
 import numpy as np
 
 from ..envs.biped import JOINTS, BipedWalkEnv, leg_angles, stand_pd_action
-from ..envs.legged import ADDED_REWARD_TERMS
 from .common import (
     BAR_ACTION_NOISE,
     ORIGINAL_REWARD_KWARGS,
@@ -64,10 +63,10 @@ OBSERVATION_NAMES = (
     *(f"{joint}_prev" for joint in JOINTS),
 )  # fmt: skip
 ACTION_NAMES = JOINTS  # normalised torques: left_ankle, left_knee, left_hip, right_ankle, ...
-#: The reward terms the env reports in ``info`` (with their signs: they sum to the reward).
-#: The original example's reward terms: the bar counts the return they sum to.
-ORIGINAL_REWARD_TERMS = ("forward_velocity", "lateral_penalty", "height_penalty", "alive_bonus", "control_penalty")
-REWARD_TERMS = (*ORIGINAL_REWARD_TERMS, *ADDED_REWARD_TERMS)
+#: The original example's reward terms (the bar counts the return they sum to), and all the terms
+#: the env reports in ``info`` (with their signs: they sum to the reward).
+ORIGINAL_REWARD_TERMS = BipedWalkEnv.ORIGINAL_REWARD_TERMS
+REWARD_TERMS = BipedWalkEnv.REWARD_TERMS  # the original's, then the course's added terms
 _ANGLES = slice(11, 17)  # joint angles in the observation
 _VELOCITIES = slice(17, 23)  # joint velocities in the observation
 _PREVIOUS_ACTION = slice(23, 29)
@@ -297,6 +296,8 @@ BIPED = Lesson(
     name="biped",
     title="Biped walking with an evolution strategy",
     env_id="course_lib/BipedWalk-v0",
+    entry_point="course_lib.envs.biped:BipedWalkEnv",
+    max_episode_steps=BipedWalkEnv.MAX_STEPS,
     algorithm="es_td3",  # the ES loop over TD3 actors; the agent is an SB3 TD3
     pretrained="biped_es_td3",
     notebook="03_biped_es_td3.ipynb",

@@ -8,7 +8,6 @@ from collections.abc import Mapping
 import gymnasium as gym
 import numpy as np
 
-from ..envs.legged import ADDED_REWARD_TERMS
 from ..envs.quadruped import JOINTS, LEGS, QuadrupedWalkEnv, stand_pd_action
 from .common import (
     BAR_ACTION_NOISE,
@@ -60,10 +59,10 @@ OBSERVATION_NAMES = (
     *(f"{joint}_prev" for joint in JOINTS),
 )  # fmt: skip
 ACTION_NAMES = JOINTS  # normalised torques, front_left_hip, front_left_knee, front_right_hip, ...
-#: The reward terms the env reports in ``info`` (with their signs: they sum to the reward).
-#: The original example's reward terms: the bar counts the return they sum to.
-ORIGINAL_REWARD_TERMS = ("forward_velocity", "alive_bonus", "height_penalty", "pitch_penalty", "control_penalty")
-REWARD_TERMS = (*ORIGINAL_REWARD_TERMS, *ADDED_REWARD_TERMS)
+#: The original example's reward terms (the bar counts the return they sum to), and all the terms
+#: the env reports in ``info`` (with their signs: they sum to the reward).
+ORIGINAL_REWARD_TERMS = QuadrupedWalkEnv.ORIGINAL_REWARD_TERMS
+REWARD_TERMS = QuadrupedWalkEnv.REWARD_TERMS  # the original's, then the course's added terms
 _ANGLES = slice(12, 20)  # joint angles in the observation
 _VELOCITIES = slice(20, 28)  # joint velocities in the observation
 
@@ -224,6 +223,8 @@ QUADRUPED = Lesson(
     name="quadruped",
     title="Quadruped locomotion",
     env_id="course_lib/QuadrupedWalk-v0",
+    entry_point="course_lib.envs.quadruped:QuadrupedWalkEnv",
+    max_episode_steps=QuadrupedWalkEnv.MAX_STEPS,
     algorithm="ddpg",
     pretrained="quadruped_ddpg",
     notebook="02_quadruped_ddpg.ipynb",

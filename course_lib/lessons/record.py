@@ -73,6 +73,8 @@ class Lesson:
     name: str
     title: str
     env_id: str
+    entry_point: str  # the env's class, "module:Class", as Gymnasium registers it
+    max_episode_steps: int  # the registration's time limit (Gymnasium's TimeLimit)
     algorithm: str  # the config file in course_lib/configs and the agent it builds
     pretrained: str  # the shipped agent's name in pretrained/manifest.json
     notebook: str
@@ -101,7 +103,7 @@ class Lesson:
 
     @property
     def env_spec(self) -> gym.envs.registration.EnvSpec:
-        """The env's Gymnasium registration (entry point, time limit, default keywords)."""
+        """The env's Gymnasium registration, made from this record (see ``register_envs``)."""
         return gym.spec(self.env_id)
 
     def make_env(self, **kwargs) -> gym.Env:

@@ -7,7 +7,7 @@ import dataclasses
 import gymnasium as gym
 import numpy as np
 
-from ..envs.water_tank import TankParameters, watertank_requirement
+from ..envs.water_tank import TankParameters, WaterTankEnv, watertank_requirement
 from .record import Bar, Lesson
 
 __all__ = ["WATERTANK", "LESSON_RECORDS", "OBSERVATION_NAMES", "make_env", "simulate", "evaluate", "plot_run", "steady_state_voltage", "mpc_reward_along", "format_metrics"]
@@ -123,6 +123,8 @@ WATERTANK = Lesson(
     name="watertank",
     title="Reward generation for a water tank",
     env_id="course_lib/WaterTank-v0",
+    entry_point="course_lib.envs.water_tank:WaterTankEnv",
+    max_episode_steps=WaterTankEnv.MAX_STEPS,
     algorithm="td3",
     pretrained="watertank_td3",
     notebook="04_watertank_reward_generation.ipynb",
