@@ -161,14 +161,12 @@ class BipedWalkEnv(LeggedRobotEnv):
     """
 
     MODEL_FILE = "biped/scene.xml"
-    SAMPLE_TIME = 0.025  # s, agent step Ts (dt)
-    FINAL_TIME = 10.0  # s, episode length Tf
-    MAX_STEPS = 400  # Tf / Ts: the registration's time limit
     JOINTS, FOOT_GEOMS = JOINTS, FOOT_GEOMS
     TERMINATION_RULES = TERMINATION_RULES  # checked in this order
     ORIGINAL_REWARD_TERMS = ORIGINAL_REWARD_TERMS
-    REWARD_TERMS = (*ORIGINAL_REWARD_TERMS, *LeggedRobotEnv.ADDED_REWARD_TERMS)
     RESET_OPTIONS = ("foot_offset", "torso_velocity")
+    STANCE_FEEDFORWARD = False
+    FALL_PENALTY, ROLL_WEIGHT, EXTRA_ALIVE_BONUS = FALL_PENALTY, ROLL_WEIGHT, EXTRA_ALIVE_BONUS
     STAND_GAINS = (10.0, 0.05)  # kp (N m/rad), kd (N m s/rad) of stand_pd_action
     TORQUE_LIMIT = 3.0  # N m at |action| = 1
     THIGH_LENGTH = SHANK_LENGTH = 0.10  # m, the original's leg segments
@@ -190,19 +188,6 @@ class BipedWalkEnv(LeggedRobotEnv):
     ANGULAR_VELOCITY_SCALE = 10.0  # rad/s
     JOINT_ANGLE_SCALE = math.pi  # rad
     JOINT_VELOCITY_SCALE = 15.0  # rad/s, TORQUE_LIMIT / joint damping: the fastest a torque drives a free joint
-
-    def __init__(
-        self,
-        render_mode: str | None = None,
-        width: int = 640,
-        height: int = 480,
-        camera: str | int | None = TRACK_CAMERA,
-        stance_feedforward: bool = False,
-        fall_penalty: float = FALL_PENALTY,
-        roll_weight: float = ROLL_WEIGHT,
-        extra_alive_bonus: float = EXTRA_ALIVE_BONUS,
-    ):
-        super().__init__(render_mode, width, height, camera, stance_feedforward, fall_penalty, roll_weight, extra_alive_bonus)
 
     def _setup(self) -> None:
         self.stand_angles = self.stance_angles(0.0)  # this episode's standing pose, set by reset

@@ -44,9 +44,10 @@ class LeggedRobotEnv(MujocoLessonEnv):
 
     A subclass names the model's elements (``JOINTS``, also the actuators' names and the
     action's order; ``FOOT_GEOMS``; ``TORSO_BODY``, ``ROOT_JOINT``, ``FLOOR_GEOM``,
-    ``STAND_KEY``) and sets ``TORQUE_LIMIT`` (N m at ``|action| = 1``), ``FINAL_TIME``,
-    ``TERMINATION_RULES``, ``ORIGINAL_REWARD_TERMS``, ``RESET_OPTIONS`` and ``STAND_GAINS``; it
-    implements
+    ``STAND_KEY``) and sets ``TORQUE_LIMIT`` (N m at ``|action| = 1``), ``TERMINATION_RULES``,
+    ``ORIGINAL_REWARD_TERMS`` (``REWARD_TERMS`` follows: they and the added terms),
+    ``RESET_OPTIONS`` and ``STAND_GAINS`` (``SAMPLE_TIME``, ``FINAL_TIME`` and ``MAX_STEPS`` are
+    the originals' 0.025 s, 10 s and 400 steps unless it sets them); it implements
 
     * ``_setup()``: its own element ids and constants, at construction (``stand_angles`` among
       them); ``standing_torques()``, ``foot_heights`` and ``_observation_bounds()``;
@@ -82,24 +83,39 @@ class LeggedRobotEnv(MujocoLessonEnv):
     TORSO_BODY, ROOT_JOINT, FLOOR_GEOM, STAND_KEY = "torso", "root", "floor", "stand"
     TORQUE_LIMIT: float = 1.0
     DESIRED_HEIGHT: float = 0.0  # m, the torso's height in the standing pose
-    FINAL_TIME: float = 10.0
+    SAMPLE_TIME = 0.025  # s, agent step Ts (dt), as in both original examples
+    FINAL_TIME: float = 10.0  # s, episode length Tf
+    MAX_STEPS = 400  # Tf / Ts: the registration's time limit
     TERMINATION_RULES: tuple[str, ...] = ()
     ORIGINAL_REWARD_TERMS: tuple[str, ...] = ()
     ADDED_REWARD_TERMS = ADDED_REWARD_TERMS
+    REWARD_TERMS: tuple[str, ...] = ()  # the original's terms, then the added ones (set per subclass)
+
+    def __init_subclass__(cls, **kwargs):
+        super().__init_subclass__(**kwargs)
+        cls.REWARD_TERMS = (*cls.ORIGINAL_REWARD_TERMS, *cls.ADDED_REWARD_TERMS)
     RESET_OPTIONS: tuple[str, ...] = ()
     STAND_GAINS: tuple[float, float] = (40.0, 1.0)  # kp (N m/rad), kd (N m s/rad) of stand_pd_action
+    STANCE_FEEDFORWARD = False  # add standing_torques() to the agent's torques by default
+    FALL_PENALTY = ROLL_WEIGHT = EXTRA_ALIVE_BONUS = 0.0  # the course's added terms' defaults (the robot sets them)
 
     def __init__(
         self,
-        render_mode: str | None,
-        width: int,
-        height: int,
-        camera: str | int | None,
-        stance_feedforward: bool,
-        fall_penalty: float,
-        roll_weight: float,
-        extra_alive_bonus: float,
+        render_mode: str | None = None,
+        width: int = 640,
+        height: int = 480,
+        camera: str | int | None = "track",
+        stance_feedforward: bool | None = None,
+        fall_penalty: float | None = None,
+        roll_weight: float | None = None,
+        extra_alive_bonus: float | None = None,
     ):
+        # None: the robot's own default (its class's STANCE_FEEDFORWARD, FALL_PENALTY, ...)
+        if stance_feedforward is None:
+            stance_feedforward = self.STANCE_FEEDFORWARD
+        fall_penalty = self.FALL_PENALTY if fall_penalty is None else fall_penalty
+        roll_weight = self.ROLL_WEIGHT if roll_weight is None else roll_weight
+        extra_alive_bonus = self.EXTRA_ALIVE_BONUS if extra_alive_bonus is None else extra_alive_bonus
         super().__init__(render_mode=render_mode, width=width, height=height, camera=camera)
         self.stance_feedforward = bool(stance_feedforward)
         self._set_added_reward(fall_penalty, roll_weight, extra_alive_bonus)

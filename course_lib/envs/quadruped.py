@@ -149,14 +149,12 @@ class QuadrupedWalkEnv(LeggedRobotEnv):
     """
 
     MODEL_FILE = "quadruped/scene.xml"
-    SAMPLE_TIME = 0.025  # s, agent step Ts (dt)
-    FINAL_TIME = 10.0  # s, episode length Tf
-    MAX_STEPS = 400  # Tf / Ts: the registration's time limit
     JOINTS, FOOT_GEOMS = JOINTS, FOOT_GEOMS
     TERMINATION_RULES = TERMINATION_RULES  # checked in this order
     ORIGINAL_REWARD_TERMS = ORIGINAL_REWARD_TERMS
-    REWARD_TERMS = (*ORIGINAL_REWARD_TERMS, *LeggedRobotEnv.ADDED_REWARD_TERMS)
     RESET_OPTIONS = ("joint_angles", "joint_velocities")
+    STANCE_FEEDFORWARD = True
+    FALL_PENALTY, ROLL_WEIGHT, EXTRA_ALIVE_BONUS = FALL_PENALTY, ROLL_WEIGHT, EXTRA_ALIVE_BONUS
     STAND_GAINS = (40.0, 1.0)  # kp (N m/rad), kd (N m s/rad) of stand_pd_action
     TORQUE_LIMIT = 10.0  # N m at |action| = 1
     STAND_HIP, STAND_KNEE = -0.8234, 1.6468  # rad, the original's initial angles
@@ -174,19 +172,6 @@ class QuadrupedWalkEnv(LeggedRobotEnv):
     JOINT_VELOCITY_SCALE = 20.0  # rad/s
     # quaternion x, y, z at a tilt to the roll, pitch or yaw termination limit (about one axis)
     QUATERNION_SCALE = np.sin(np.array([ROLL_LIMIT, PITCH_LIMIT, YAW_LIMIT]) / 2.0)
-
-    def __init__(
-        self,
-        render_mode: str | None = None,
-        width: int = 640,
-        height: int = 480,
-        camera: str | int | None = TRACK_CAMERA,
-        stance_feedforward: bool = True,
-        fall_penalty: float = FALL_PENALTY,
-        roll_weight: float = ROLL_WEIGHT,
-        extra_alive_bonus: float = EXTRA_ALIVE_BONUS,
-    ):
-        super().__init__(render_mode, width, height, camera, stance_feedforward, fall_penalty, roll_weight, extra_alive_bonus)
 
     def _setup(self) -> None:
         m, site = self.model, mujoco.mjtObj.mjOBJ_SITE
