@@ -694,7 +694,7 @@ def es_generation_seconds(env_id: str, max_steps: int, generations: int) -> tupl
     es.update(train_epochs=1, parallel_backend="none", progress_bar=False, verbose=0)
     es.update(stop_training_criteria="None", seed=SEED)
     result = train_es(agent, env_id, ESTrainingOptions.from_dict(es))
-    return result.wall_time_s / generations, result.total_env_steps // generations
+    return result.wall_time_s / generations, result.total_steps // generations
 
 
 def population_evaluation_seconds(env_id: str, max_steps: int, backend: str, workers: int, repeats: int) -> float:
@@ -792,7 +792,7 @@ def main(argv=None) -> int:
         log(f"{lesson.name}: environment steps ...")
         env_results.append(environment_rates(lesson, budget))
         log(f"{lesson.name}: training steps ...")
-        if lesson.algorithm in ALGORITHMS:  # ES-TD3 lessons are timed per generation below
+        if lesson.training_kind == "sb3":  # ES-RL lessons are timed per generation below
             train_results.append(training_rates(lesson, budget))
     es_section = es_table(generations=2 if args.quick else 4, repeats=1 if args.quick else 3)
     section = results_section(env_results, train_results, budget, time.perf_counter() - start, es_section)

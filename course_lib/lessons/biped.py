@@ -257,8 +257,10 @@ def compare_at_budget(curves: dict, budget: int | None = None) -> dict:
     noise). Returns ``{"budget": steps, label: {"steps", "best", "average", "count"}}`` where
     ``count`` is the number of generations or episodes within the budget."""
 
+    from ..training import ESResult
+
     def series(r):  # env steps by the end of each generation or episode, its reward, the moving average
-        if hasattr(r, "generations"):
+        if isinstance(r, ESResult):
             return r.column("total_steps"), r.best_fitnesses, r.average_rewards
         return r.total_steps_at_episode, r.episode_rewards, r.average_rewards
 
