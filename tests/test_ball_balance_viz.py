@@ -15,6 +15,7 @@ from matplotlib.patches import Circle, Rectangle
 
 import course_lib  # noqa: F401  (registers the envs)
 from course_lib.lessons import ball_balance as bb
+from course_lib.lessons import common
 from course_lib.viz import plots
 from course_lib.viz.meshcat_viz import MeshcatScene
 from course_lib.viz.rerun_viz import log_episode, read_rrd
@@ -248,10 +249,10 @@ def test_fix_and_restore_random_streams():
     first, would_be_next = draw(), draw()  # what an undisturbed stream gives
     seed_all(123)
     assert draw() == first
-    state = bb.fix_random_streams(0)
+    state = common.fix_random_streams(0)
     fixed = draw()
-    bb.fix_random_streams(0)
+    common.fix_random_streams(0)
     assert draw() == fixed  # fixing makes the draws repeat
-    bb.restore_random_streams(state)
+    common.restore_random_streams(state)
     assert draw() == would_be_next  # and restoring continues where the streams were
     assert fixed != would_be_next

@@ -131,7 +131,9 @@ def test_reward_comparison_scores_both_rewards_on_the_same_episodes():
     assert s["original_return"] == pytest.approx(expected)
     assert s["course_return"] <= s["original_return"]  # the roll term only takes away
     assert 0 < s["original_discounted"] < s["original_return"]
-    assert "stander" in quadruped.comparison_table(scores)
+    from course_lib.lessons.common import comparison_table
+
+    assert "stander" in comparison_table(scores)
 
 
 def test_smoothed_agent_filters_and_restarts_each_episode():

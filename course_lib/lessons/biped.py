@@ -10,21 +10,11 @@ import gymnasium as gym
 import numpy as np
 
 from ..envs.biped import JOINTS, BipedWalkEnv, leg_angles, stand_pd_action
-from .common import (
-    BAR_ACTION_NOISE,
-    ORIGINAL_REWARD_KWARGS,
-    comparison_table,
-    fix_random_streams,
-    legged_trajectory,
-    lesson_helpers,
-    restore_random_streams,
-    walking_functions,
-)
-from .record import WALKING_BAR, Bar, Lesson
+from .common import ORIGINAL_REWARD_KWARGS, legged_trajectory, walking_bar, walking_lesson
+from .record import Lesson
 
 __all__ = [
     "plot_run",
-    "comparison_table",
     "reward_comparison",
     "push_test",
     "BIPED",
@@ -48,8 +38,6 @@ __all__ = [
     "saved_learning_curves",
     "compare_at_budget",
     "show_3d",
-    "fix_random_streams",
-    "restore_random_streams",
 ]
 
 #: One name per entry of the 29-element observation (the table of ``BipedWalkEnv``), in order.
@@ -91,10 +79,9 @@ def make_env(**kwargs) -> gym.Env:
     return gym.make(BIPED.env_id, **kwargs)
 
 
-#: ``simulate(agent, env=None, seed=0, record_qpos=False, action_noise=0.0)`` and
-#: ``evaluate(agent, episodes=None, seed=0, action_noise=None, stop_early=False)`` (the bar of
-#: :data:`BIPED`)
-simulate, evaluate = walking_functions(lambda: BIPED, make_env, REWARD_TERMS, ORIGINAL_REWARD_TERMS, len(ACTION_NAMES))
+#: ``simulate``, ``evaluate`` (the bar of :data:`BIPED`), ``show_3d``, ``push_test`` and
+#: ``reward_comparison``: see :func:`~course_lib.lessons.common.walking_lesson`.
+simulate, evaluate, show_3d, push_test, reward_comparison = walking_lesson(lambda: BIPED, make_env, BipedWalkEnv)
 
 
 class StandingController:
@@ -291,8 +278,6 @@ def baseline(env_steps: int):
     return td3_config(), td3_options(env_steps)
 
 
-show_3d, push_test, reward_comparison = lesson_helpers(lambda: BIPED, make_env, simulate)
-
 #: Lesson 3's record.
 BIPED = Lesson(
     name="biped",
@@ -303,16 +288,11 @@ BIPED = Lesson(
     algorithm="es_td3",  # the ES loop over TD3 actors; the agent is an SB3 TD3
     pretrained="biped_es_td3",
     notebook="03_biped_es_td3.ipynb",
-    bar=Bar(
-        WALKING_BAR,
-        episodes=100,
-        thresholds={
-            "max_falls": 2,
-            "mean_return": 192.0,  # the original's simulated parallel-trained agent earns 192.8 in one episode
-            "best_return": 250.0,  # the original's stop value (a generation reward of 250)
-            "travel": 1.5,  # m forward in 10 s, in every full episode: the reward must come from walking
-            "action_noise": BAR_ACTION_NOISE,
-        },
+    bar=walking_bar(
+        max_falls=2,
+        mean_return=192.0,  # the original's simulated parallel-trained agent earns 192.8 in one episode
+        best_return=250.0,  # the original's stop value (a generation reward of 250)
+        travel=1.5,  # m forward in 10 s, in every full episode: the reward must come from walking
     ),
     check=evaluate,
     simulate=simulate,

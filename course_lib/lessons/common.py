@@ -10,7 +10,8 @@ __all__ = [
     "BAR_ACTION_NOISE",
     "ORIGINAL_REWARD_KWARGS",
     "evaluate_walking",
-    "walking_functions",
+    "walking_bar",
+    "walking_lesson",
     "walking_report",
     "fix_random_streams",
     "legged_trajectory",
@@ -386,19 +387,37 @@ def lesson_helpers(lesson, make_env, simulate=None):
     return lesson_show_3d, lesson_push_test, lesson_reward_comparison
 
 
-def walking_functions(lesson, make_env, reward_terms, original_terms, action_dim: int):
-    """A walking lesson's ``(simulate, evaluate)``, bound to its env and to the bar of its record
-    (``lesson()`` returns it; the thresholds of :data:`~course_lib.lessons.WALKING_BAR`).
+def walking_bar(max_falls: int, mean_return: float, best_return: float, travel: float, episodes: int = 100):
+    """A walking lesson's :class:`~course_lib.lessons.Bar` (:data:`~course_lib.lessons.WALKING_BAR`),
+    with the relative action noise :data:`BAR_ACTION_NOISE` of its second pass."""
+    from .record import WALKING_BAR, Bar
+
+    thresholds = {
+        "max_falls": max_falls,
+        "mean_return": mean_return,
+        "best_return": best_return,
+        "travel": travel,
+        "action_noise": BAR_ACTION_NOISE,
+    }
+    return Bar(WALKING_BAR, episodes=episodes, thresholds=thresholds)
+
+
+def walking_lesson(lesson, make_env, env_class):
+    """A walking lesson's functions, bound to its env and to its record (``lesson()`` returns
+    it; the module defines the record last): ``(simulate, evaluate, show_3d, push_test,
+    reward_comparison)``.
 
     * ``simulate(agent, env=None, seed=0, record_qpos=False, action_noise=0.0)``: one greedy
-      episode, :func:`simulate_legged` with the lesson's reward terms;
+      episode, :func:`simulate_legged` with ``env_class``'s reward terms;
     * ``evaluate(agent, episodes=None, seed=0, action_noise=None, stop_early=False)``:
-      :func:`evaluate_walking` over the bar's episodes and action noise unless given.
+      :func:`evaluate_walking` over the bar's episodes and action noise unless given;
+    * ``show_3d``, ``push_test``, ``reward_comparison``: see :func:`lesson_helpers`.
     """
+    terms, original, action_dim = env_class.REWARD_TERMS, env_class.ORIGINAL_REWARD_TERMS, len(env_class.JOINTS)
 
     def simulate(agent, env=None, seed: int | None = 0, record_qpos: bool = False, action_noise: float = 0.0) -> dict:
         env = env or make_env()
-        return simulate_legged(agent, env, seed, record_qpos, reward_terms, action_dim, original_terms, action_noise)
+        return simulate_legged(agent, env, seed, record_qpos, terms, action_dim, original, action_noise)
 
     def evaluate(agent, episodes: int | None = None, seed: int = 0, action_noise: float | None = None, stop_early=False) -> dict:
         bar = lesson().bar
@@ -419,4 +438,4 @@ def walking_functions(lesson, make_env, reward_terms, original_terms, action_dim
 
     simulate.__doc__ = "One greedy episode (see course_lib.lessons.common.simulate_legged)."
     evaluate.__doc__ = "The lesson's walking bar (see course_lib.lessons.common.evaluate_walking and the record's bar)."
-    return simulate, evaluate
+    return (simulate, evaluate, *lesson_helpers(lesson, make_env, simulate))

@@ -9,21 +9,11 @@ import gymnasium as gym
 import numpy as np
 
 from ..envs.quadruped import JOINTS, LEGS, QuadrupedWalkEnv, stand_pd_action
-from .common import (
-    BAR_ACTION_NOISE,
-    ORIGINAL_REWARD_KWARGS,
-    comparison_table,
-    fix_random_streams,
-    legged_trajectory,
-    lesson_helpers,
-    restore_random_streams,
-    walking_functions,
-)
-from .record import WALKING_BAR, Bar, Lesson
+from .common import ORIGINAL_REWARD_KWARGS, legged_trajectory, walking_bar, walking_lesson
+from .record import Lesson
 
 __all__ = [
     "plot_run",
-    "comparison_table",
     "reward_comparison",
     "push_test",
     "QUADRUPED",
@@ -43,8 +33,6 @@ __all__ = [
     "noise_summary",
     "noise_sample",
     "show_3d",
-    "fix_random_streams",
-    "restore_random_streams",
 ]
 
 #: One name per entry of the 44-element observation (the table of ``QuadrupedWalkEnv``), in order.
@@ -72,10 +60,9 @@ def make_env(**kwargs) -> gym.Env:
     return gym.make(QUADRUPED.env_id, **kwargs)
 
 
-#: ``simulate(agent, env=None, seed=0, record_qpos=False, action_noise=0.0)`` and
-#: ``evaluate(agent, episodes=None, seed=0, action_noise=None, stop_early=False)`` (the bar of
-#: :data:`QUADRUPED`)
-simulate, evaluate = walking_functions(lambda: QUADRUPED, make_env, REWARD_TERMS, ORIGINAL_REWARD_TERMS, len(ACTION_NAMES))
+#: ``simulate``, ``evaluate`` (the bar of :data:`QUADRUPED`), ``show_3d``, ``push_test`` and
+#: ``reward_comparison``: see :func:`~course_lib.lessons.common.walking_lesson`.
+simulate, evaluate, show_3d, push_test, reward_comparison = walking_lesson(lambda: QUADRUPED, make_env, QuadrupedWalkEnv)
 
 
 # ----------------------------------------------------------------------------------------------
@@ -216,8 +203,6 @@ def plot_run(run: dict):
     return plot_gait(run)
 
 
-show_3d, push_test, reward_comparison = lesson_helpers(lambda: QUADRUPED, make_env, simulate)
-
 #: Lesson 2's record.
 QUADRUPED = Lesson(
     name="quadruped",
@@ -228,16 +213,11 @@ QUADRUPED = Lesson(
     algorithm="ddpg",
     pretrained="quadruped_ddpg",
     notebook="02_quadruped_ddpg.ipynb",
-    bar=Bar(
-        WALKING_BAR,
-        episodes=100,
-        thresholds={
-            "max_falls": 2,
-            "mean_return": 190.0,  # the older example's bar, over 10 greedy episodes
-            "best_return": 300.0,  # the current example's bar, on the best of them
-            "travel": 2.0,  # m forward in 10 s, in every full episode
-            "action_noise": BAR_ACTION_NOISE,
-        },
+    bar=walking_bar(
+        max_falls=2,
+        mean_return=190.0,  # the older example's bar, over 10 greedy episodes
+        best_return=300.0,  # the current example's bar, on the best of them
+        travel=2.0,  # m forward in 10 s, in every full episode
     ),
     check=evaluate,
     simulate=simulate,
