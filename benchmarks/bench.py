@@ -69,12 +69,36 @@ class Budget:
     train_repeats: int
 
 
-FULL = Budget("full", env_steps=20_000, env_warmup=1_000, env_repeats=3, train_steps=1_500, learning_starts=100,
-              warmup_updates=100, train_repeats=2)
-QUICK = Budget("quick", env_steps=2_000, env_warmup=200, env_repeats=1, train_steps=300, learning_starts=100,
-               warmup_updates=100, train_repeats=1)
-ENV_ONLY = Budget("environment-only", env_steps=5_000, env_warmup=500, env_repeats=5, train_steps=0, learning_starts=0,
-                  warmup_updates=0, train_repeats=0)
+FULL = Budget(
+    "full",
+    env_steps=20_000,
+    env_warmup=1_000,
+    env_repeats=3,
+    train_steps=1_500,
+    learning_starts=100,
+    warmup_updates=100,
+    train_repeats=2,
+)
+QUICK = Budget(
+    "quick",
+    env_steps=2_000,
+    env_warmup=200,
+    env_repeats=1,
+    train_steps=300,
+    learning_starts=100,
+    warmup_updates=100,
+    train_repeats=1,
+)
+ENV_ONLY = Budget(
+    "environment-only",
+    env_steps=5_000,
+    env_warmup=500,
+    env_repeats=5,
+    train_steps=0,
+    learning_starts=0,
+    warmup_updates=0,
+    train_repeats=0,
+)
 
 
 def log(message: str) -> None:

@@ -119,7 +119,9 @@ def cmd_train(args) -> int:
         config["es"] = {**config.get("es", {}), **config.get("warm_start_es", {})}
     run_dir = pathlib.Path(args.run_dir or f"runs/{lesson.pretrained}_seed{args.seed}")
     if (args.workers is not None or args.ray_address) and lesson.training_kind != "es":
-        raise SystemExit(f"error: --workers and --ray-address are for the ES-TD3 lessons; {lesson.name!r} trains one agent on one env.")
+        raise SystemExit(
+            f"error: --workers and --ray-address are for the ES-TD3 lessons; {lesson.name!r} trains one agent on one env."
+        )
     if args.confirm and not args.until_bar:
         raise SystemExit("error: --confirm N adds resets to --until-bar's check; give --until-bar as well.")
     if args.confirm < 0:

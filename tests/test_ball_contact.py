@@ -1,6 +1,5 @@
 """A ball of another size or mass gets the contact the model was tuned for."""
 
-import mujoco
 import numpy as np
 import pytest
 

@@ -94,6 +94,7 @@ class LeggedRobotEnv(MujocoLessonEnv):
     def __init_subclass__(cls, **kwargs):
         super().__init_subclass__(**kwargs)
         cls.REWARD_TERMS = (*cls.ORIGINAL_REWARD_TERMS, *cls.ADDED_REWARD_TERMS)
+
     RESET_OPTIONS: tuple[str, ...] = ()
     STAND_GAINS: tuple[float, float] = (40.0, 1.0)  # kp (N m/rad), kd (N m s/rad) of stand_pd_action
     STANCE_FEEDFORWARD = False  # add standing_torques() to the agent's torques by default

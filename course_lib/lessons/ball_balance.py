@@ -6,33 +6,31 @@ import gymnasium as gym
 import numpy as np
 
 from ..envs.kinova_ball_balance import BallParameters, KinovaBallBalanceEnv
-from .common import episode_series, fix_random_streams, lesson_helpers, restore_random_streams
+from .common import episode_series, lesson_helpers
 from .record import Bar, Lesson
 
 __all__ = [
-    "plot_run",
+    "ACTION_NAMES",
     "BALL_BALANCE",
     "BALL_BALANCE_ROBUST",
-    "LESSON_RECORDS",
-    "OBSERVATION_NAMES",
-    "ACTION_NAMES",
-    "REWARD_TERMS",
-    "make_env",
-    "simulate",
-    "evaluate",
-    "drop_test",
-    "trajectory_of",
-    "record_episode",
-    "show_3d",
-    "evaluate_robust",
     "corner_drops",
-    "SmoothedAgent",
-    "reset_positions",
-    "robustness_table",
-    "ROBUST_BALLS",
+    "drop_test",
+    "evaluate",
+    "evaluate_robust",
+    "LESSON_RECORDS",
+    "make_env",
+    "OBSERVATION_NAMES",
     "plate_closeup",
-    "fix_random_streams",
-    "restore_random_streams",
+    "plot_run",
+    "record_episode",
+    "reset_positions",
+    "REWARD_TERMS",
+    "ROBUST_BALLS",
+    "robustness_table",
+    "show_3d",
+    "simulate",
+    "SmoothedAgent",
+    "trajectory_of",
 ]
 
 #: One name per entry of the 22-element observation (the table of ``KinovaBallBalanceEnv``).

@@ -10,7 +10,7 @@ import gymnasium as gym
 import numpy as np
 
 from ..envs.biped import JOINTS, BipedWalkEnv, leg_angles, stand_pd_action
-from .common import ORIGINAL_REWARD_KWARGS, legged_trajectory, walking_bar, walking_lesson
+from .common import legged_trajectory, walking_bar, walking_lesson, walking_record_fields
 from .record import Lesson
 
 __all__ = [
@@ -283,8 +283,6 @@ BIPED = Lesson(
     name="biped",
     title="Biped walking with an evolution strategy",
     env_id="course_lib/BipedWalk-v0",
-    entry_point="course_lib.envs.biped:BipedWalkEnv",
-    max_episode_steps=BipedWalkEnv.MAX_STEPS,
     algorithm="es_td3",  # the ES loop over TD3 actors; the agent is an SB3 TD3
     pretrained="biped_es_td3",
     notebook="03_biped_es_td3.ipynb",
@@ -294,21 +292,10 @@ BIPED = Lesson(
         best_return=250.0,  # the original's stop value (a generation reward of 250)
         travel=1.5,  # m forward in 10 s, in every full episode: the reward must come from walking
     ),
-    check=evaluate,
-    simulate=simulate,
     plot_run=plot_run,
-    observation_names=OBSERVATION_NAMES,
-    action_names=ACTION_NAMES,
-    reward_terms=REWARD_TERMS,
+    **walking_record_fields(BipedWalkEnv, simulate, evaluate, OBSERVATION_NAMES, side_angle="yaw"),
     training_minutes=(120, 240),
     training_kind="es",
-    original_reward=ORIGINAL_REWARD_KWARGS,
     baseline=baseline,
-    plots={
-        "torso height (m)": ["torso/z"],
-        "torso pitch and yaw (rad)": ["torso/pitch", "torso/yaw"],
-        "forward velocity (m/s)": ["reward/forward_velocity"],
-    },
-    track="torso",
 )
 LESSON_RECORDS = (BIPED,)

@@ -12,6 +12,7 @@ __all__ = [
     "evaluate_walking",
     "walking_bar",
     "walking_lesson",
+    "walking_record_fields",
     "walking_report",
     "fix_random_streams",
     "legged_trajectory",
@@ -400,6 +401,29 @@ def walking_bar(max_falls: int, mean_return: float, best_return: float, travel: 
         "action_noise": BAR_ACTION_NOISE,
     }
     return Bar(WALKING_BAR, episodes=episodes, thresholds=thresholds)
+
+
+def walking_record_fields(env_class, simulate, evaluate, observation_names, side_angle: str) -> dict:
+    """The :class:`~course_lib.lessons.Lesson` keywords the walking lessons share: the env's
+    registration, the lesson's ``simulate`` and ``evaluate``, the names (actions: the env's
+    joints; reward terms: the env's), the original's reward (:data:`ORIGINAL_REWARD_KWARGS`),
+    and the recording's key plots (height, pitch and ``side_angle``, speed) following the torso."""
+    return {
+        "entry_point": f"{env_class.__module__}:{env_class.__name__}",
+        "max_episode_steps": env_class.MAX_STEPS,
+        "check": evaluate,
+        "simulate": simulate,
+        "observation_names": observation_names,
+        "action_names": env_class.JOINTS,
+        "reward_terms": env_class.REWARD_TERMS,
+        "original_reward": ORIGINAL_REWARD_KWARGS,
+        "plots": {
+            "torso height (m)": ["torso/z"],
+            f"torso pitch and {side_angle} (rad)": ["torso/pitch", f"torso/{side_angle}"],
+            "forward velocity (m/s)": ["reward/forward_velocity"],
+        },
+        "track": "torso",
+    }
 
 
 def walking_lesson(lesson, make_env, env_class):

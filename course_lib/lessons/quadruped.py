@@ -9,7 +9,7 @@ import gymnasium as gym
 import numpy as np
 
 from ..envs.quadruped import JOINTS, LEGS, QuadrupedWalkEnv, stand_pd_action
-from .common import ORIGINAL_REWARD_KWARGS, legged_trajectory, walking_bar, walking_lesson
+from .common import legged_trajectory, walking_bar, walking_lesson, walking_record_fields
 from .record import Lesson
 
 __all__ = [
@@ -208,8 +208,6 @@ QUADRUPED = Lesson(
     name="quadruped",
     title="Quadruped locomotion",
     env_id="course_lib/QuadrupedWalk-v0",
-    entry_point="course_lib.envs.quadruped:QuadrupedWalkEnv",
-    max_episode_steps=QuadrupedWalkEnv.MAX_STEPS,
     algorithm="ddpg",
     pretrained="quadruped_ddpg",
     notebook="02_quadruped_ddpg.ipynb",
@@ -219,20 +217,9 @@ QUADRUPED = Lesson(
         best_return=300.0,  # the current example's bar, on the best of them
         travel=2.0,  # m forward in 10 s, in every full episode
     ),
-    check=evaluate,
-    simulate=simulate,
     plot_run=plot_run,
-    observation_names=OBSERVATION_NAMES,
-    action_names=ACTION_NAMES,
-    reward_terms=REWARD_TERMS,
+    **walking_record_fields(QuadrupedWalkEnv, simulate, evaluate, OBSERVATION_NAMES, side_angle="roll"),
     training_minutes=(60, 120),
-    original_reward=ORIGINAL_REWARD_KWARGS,
-    plots={
-        "torso height (m)": ["torso/z"],
-        "torso pitch and roll (rad)": ["torso/pitch", "torso/roll"],
-        "forward velocity (m/s)": ["reward/forward_velocity"],
-    },
-    track="torso",
     published=False,  # no agent passes the bar yet: the notebook trains its own
 )
 LESSON_RECORDS = (QUADRUPED,)

@@ -10,7 +10,18 @@ import numpy as np
 from ..envs.water_tank import TankParameters, WaterTankEnv, watertank_requirement
 from .record import Bar, Lesson
 
-__all__ = ["WATERTANK", "LESSON_RECORDS", "OBSERVATION_NAMES", "make_env", "simulate", "evaluate", "plot_run", "steady_state_voltage", "mpc_reward_along", "format_metrics"]
+__all__ = [
+    "WATERTANK",
+    "LESSON_RECORDS",
+    "OBSERVATION_NAMES",
+    "make_env",
+    "simulate",
+    "evaluate",
+    "plot_run",
+    "steady_state_voltage",
+    "mpc_reward_along",
+    "format_metrics",
+]
 
 #: One name per entry of the 6-element observation (the table of ``WaterTankEnv``): the
 #: reference now and one to four steps ago (m), and the level error (m).
