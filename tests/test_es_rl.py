@@ -8,6 +8,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 import torch as th
+from tiny_agents import ENV_ID, TINY  # tests/tiny_agents.py
 
 import course_lib  # noqa: F401
 from course_lib.agents import build_agent, load_config
@@ -26,13 +27,6 @@ from course_lib.training.es_rl import (
     update_distribution,
 )
 from course_lib.training.parallel import InProcessEvaluator, make_evaluator
-
-ENV_ID = "Pendulum-v1"
-TINY = {
-    "agent": {"learning_rate": 1e-3, "buffer_size": 10_000, "batch_size": 32, "learning_starts": 32, "gamma": 0.98},
-    "gradient_threshold": None,
-    "networks": {"actor": [16], "critic": {"joint": [16]}},
-}
 
 
 def tiny_agent(seed=0):

@@ -11,6 +11,7 @@ import pytest
 import torch as th
 from stable_baselines3 import DDPG, SAC, TD3
 from stable_baselines3.common.callbacks import BaseCallback
+from tiny_agents import ENV_ID, TINY  # tests/tiny_agents.py
 
 import course_lib  # noqa: F401
 from course_lib.agents import build_agent
@@ -33,13 +34,6 @@ from course_lib.training import (
 )
 from course_lib.training.checkpoints import write_checkpoint
 from course_lib.training.es_rl import cem_weights, update_distribution
-
-ENV_ID = "Pendulum-v1"
-TINY = {
-    "agent": {"learning_rate": 1e-3, "buffer_size": 10_000, "batch_size": 32, "learning_starts": 32, "gamma": 0.98},
-    "gradient_threshold": None,
-    "networks": {"actor": [16], "critic": {"joint": [16]}},
-}
 
 
 def tiny_agent(seed=0, algorithm="td3", **config):
