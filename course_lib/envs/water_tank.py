@@ -118,7 +118,6 @@ class WaterTankEnv(gym.Env):
     FINAL_TIME = 10.0  # s, episode length
     MAX_STEPS = 100  # the registration's time limit
     FRAME_SKIP = 10  # RK4 steps per agent step
-    Ts, Tf = SAMPLE_TIME, FINAL_TIME  # the lesson's names for the same two times
     REWARD_TERMS = ("reward_penalty",)
     HISTORY = 5  # reference samples in the observation
 
