@@ -15,7 +15,6 @@ __all__ = ["BipedWalkEnv", "LEGS", "JOINTS", "TERMINATION_RULES", "leg_angles", 
 LEGS = ("left", "right")
 JOINTS = tuple(f"{leg}_{part}" for leg in LEGS for part in ("ankle", "knee", "hip"))  # the original's order; the actuator names
 FOOT_GEOMS = tuple(f"{leg}_foot" for leg in LEGS)
-TRACK_CAMERA = "track"
 
 #: The course's additions to the original's reward (see ``LeggedRobotEnv``), as registered:
 FALL_PENALTY = 200.0  # paid once, on a step that ends the episode by a termination rule

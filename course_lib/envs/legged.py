@@ -242,7 +242,9 @@ class LeggedRobotEnv(MujocoLessonEnv):
 
     def termination_reason(self) -> str | None:
         """The first rule of ``TERMINATION_RULES`` that holds, or ``None``."""
-        checks = self.termination_checks()
+        return self._first_rule(self.termination_checks())
+
+    def _first_rule(self, checks: dict[str, bool]) -> str | None:
         return next((rule for rule in self.TERMINATION_RULES if checks[rule]), None)
 
     # ------------------------------------------------------------------ Gymnasium's API
@@ -265,11 +267,7 @@ class LeggedRobotEnv(MujocoLessonEnv):
         # forward velocity as the torso's displacement over the step: no credit for shaking
         terms = self._reward_terms((position[0] - x_before) / self._dt, a, position, rpy)
         checks = self._termination_checks(position, rpy)
-        reason = None
-        for rule in self.TERMINATION_RULES:
-            if checks[rule]:
-                reason = rule
-                break
+        reason = self._first_rule(checks)
         terminated = reason is not None
         terms["fall_penalty"] = -self.fall_penalty if terminated else 0.0  # the course's terms
         terms["roll_penalty"] = -self.roll_weight * rpy[0] ** 2

@@ -17,7 +17,6 @@ JOINTS = tuple(f"{leg}_{part}" for leg in LEGS for part in ("hip", "knee"))  # a
 FOOT_GEOMS = tuple(f"{leg}_foot" for leg in LEGS)
 KNEE_SITES = tuple(f"{leg}_knee_site" for leg in LEGS)
 HEAD_SITE, TAIL_SITE = "head", "tail"
-TRACK_CAMERA = "track"
 FOOT_FORCE_SENSOR = "foot_force"  # the env's contact sensor on each foot: f"{leg}_foot_force"
 
 #: The course's additions to the original's reward (see ``LeggedRobotEnv``), as registered:

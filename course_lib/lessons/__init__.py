@@ -25,8 +25,7 @@ def _collect() -> dict[str, Lesson]:
     names = [r.name for r in records]
     if len(set(names)) != len(names):
         raise RuntimeError(f"two lesson records share a name: {sorted(names)}")
-    order = {id(r): i for i, r in enumerate(records)}
-    return {r.name: r for r in sorted(records, key=lambda r: (r.notebook, order[id(r)]))}
+    return {r.name: r for r in sorted(records, key=lambda r: r.notebook)}  # stable: a module's own order stays
 
 
 LESSONS: dict[str, Lesson] = _collect()

@@ -7,7 +7,7 @@ import numpy as np
 
 from ..envs.kinova_ball_balance import BallParameters, KinovaBallBalanceEnv
 from .common import episode_series, lesson_helpers
-from .record import Bar, Lesson
+from .record import Bar, Lesson, entry_point_of
 
 __all__ = [
     "ACTION_NAMES",
@@ -325,7 +325,6 @@ def reset_positions(resets: int = 200, seed: int = 0) -> np.ndarray:
 
 def plot_run(run: dict):
     """The lesson's figure of one :func:`simulate` episode: the ball's path on the plate."""
-    from ..envs.kinova_ball_balance import KinovaBallBalanceEnv
     from ..viz.plots import plot_ball_path
 
     return plot_ball_path(run, KinovaBallBalanceEnv.PLATE_HALF_SIZE)
@@ -338,7 +337,7 @@ _BALL_VIEW = {"target_body": "plate", "distance": 1.1, "direction": (0.6, -1.0, 
 _BALL_PLOTS = {"ball on the plate (m)": ["obs/ball_x", "obs/ball_y"], "torques (normalised)": ["action/tau6", "action/tau7"]}
 _BALL_LESSON = {
     "env_id": "course_lib/KinovaBallBalance-v0",
-    "entry_point": "course_lib.envs.kinova_ball_balance:KinovaBallBalanceEnv",
+    "entry_point": entry_point_of(KinovaBallBalanceEnv),
     "max_episode_steps": KinovaBallBalanceEnv.MAX_STEPS,
     "algorithm": "sac",
     "notebook": "01_ball_balance_sac.ipynb",

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from .record import WALKING_BAR, Bar, entry_point_of
+
 __all__ = [
     "after_step",
     "episode_series",
@@ -391,8 +393,6 @@ def lesson_helpers(lesson, make_env, simulate=None):
 def walking_bar(max_falls: int, mean_return: float, best_return: float, travel: float, episodes: int = 100):
     """A walking lesson's :class:`~course_lib.lessons.Bar` (:data:`~course_lib.lessons.WALKING_BAR`),
     with the relative action noise :data:`BAR_ACTION_NOISE` of its second pass."""
-    from .record import WALKING_BAR, Bar
-
     thresholds = {
         "max_falls": max_falls,
         "mean_return": mean_return,
@@ -409,7 +409,7 @@ def walking_record_fields(env_class, simulate, evaluate, observation_names, side
     joints; reward terms: the env's), the original's reward (:data:`ORIGINAL_REWARD_KWARGS`),
     and the recording's key plots (height, pitch and ``side_angle``, speed) following the torso."""
     return {
-        "entry_point": f"{env_class.__module__}:{env_class.__name__}",
+        "entry_point": entry_point_of(env_class),
         "max_episode_steps": env_class.MAX_STEPS,
         "check": evaluate,
         "simulate": simulate,

@@ -14,7 +14,12 @@ from dataclasses import dataclass, field
 
 import gymnasium as gym
 
-__all__ = ["Bar", "Lesson", "WALKING_BAR"]
+__all__ = ["Bar", "Lesson", "WALKING_BAR", "entry_point_of"]
+
+
+def entry_point_of(env_class) -> str:
+    """``"module:Class"``, how Gymnasium's registration names an env class (a record's ``entry_point``)."""
+    return f"{env_class.__module__}:{env_class.__qualname__}"
 
 
 def _words(value):

@@ -8,7 +8,7 @@ import gymnasium as gym
 import numpy as np
 
 from ..envs.water_tank import TankParameters, WaterTankEnv, watertank_requirement
-from .record import Bar, Lesson
+from .record import Bar, Lesson, entry_point_of
 
 __all__ = [
     "WATERTANK",
@@ -134,7 +134,7 @@ WATERTANK = Lesson(
     name="watertank",
     title="Reward generation for a water tank",
     env_id="course_lib/WaterTank-v0",
-    entry_point="course_lib.envs.water_tank:WaterTankEnv",
+    entry_point=entry_point_of(WaterTankEnv),
     max_episode_steps=WaterTankEnv.MAX_STEPS,
     algorithm="td3",
     pretrained="watertank_td3",

@@ -56,6 +56,7 @@ class RunMonitor(BaseCallback):
     """
 
     unit = "episode"
+    progress_desc = "training"  # the progress bar's label
     #: The checkpoint file written last, which marks a complete checkpoint.
     marker = CHECKPOINT_FILES["state"]
 
@@ -121,8 +122,7 @@ class RunMonitor(BaseCallback):
         if self.show_progress:
             from tqdm.auto import tqdm
 
-            desc = "training" if self.unit == "episode" else "evolution strategy"
-            self._bar = tqdm(total=self.max_units, initial=self.units_done(), unit=self.unit, desc=desc)
+            self._bar = tqdm(total=self.max_units, initial=self.units_done(), unit=self.unit, desc=self.progress_desc)
 
     def _on_rollout_start(self) -> None:
         if self._checkpoint_due and self.at_unit_boundary():

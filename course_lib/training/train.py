@@ -13,7 +13,15 @@ from gymnasium.wrappers import TimeLimit
 from stable_baselines3.common.vec_env import DummyVecEnv
 
 from .callbacks import TrainingMonitor
-from .checkpoints import CHECKPOINT_FILES, CheckpointError, ReplayableReset, checkpoint_exists, restore_agent, set_rng_state
+from .checkpoints import (
+    CHECKPOINT_FILES,
+    CheckpointError,
+    ReplayableReset,
+    checkpoint_exists,
+    restore_agent,
+    set_rng_state,
+    unreadable,
+)
 from .options import Evaluator, TrainingOptions
 from .results import TrainingResult
 
@@ -72,8 +80,6 @@ def _restore_checkpoint(agent, checkpoint_dir: pathlib.Path) -> tuple[TrainingRe
         result = TrainingResult.load(files["result"])
         extra = pickle.loads(files["rng"].read_bytes()) if files["rng"].is_file() else None
     except (OSError, ValueError, pickle.UnpicklingError, EOFError) as exc:
-        from .checkpoints import unreadable
-
         raise unreadable(checkpoint_dir, exc) from exc
     restore_agent(
         agent, files["agent"], files["buffer"] if files["buffer"].exists() and hasattr(agent, "load_replay_buffer") else None

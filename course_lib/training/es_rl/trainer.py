@@ -78,6 +78,7 @@ class GenerationMonitor(RunMonitor):
     """
 
     unit = "generation"
+    progress_desc = "evolution strategy"
     marker = ES_CHECKPOINT_FILES["state"]
 
     def __init__(
@@ -121,9 +122,7 @@ class GenerationMonitor(RunMonitor):
                 return False
             self._asked_about = best
         with acting_with(self.model, self._returned()):
-            passed, report = self.stop_condition(self.model)
-        self._record_check(bool(passed), report)
-        return bool(passed)
+            return super().ask_stop_condition()
 
     def save_agent(self, path: pathlib.Path) -> None:
         with acting_with(self.model, self._returned()):
