@@ -52,7 +52,7 @@ def _load_agent(lesson, agent_arg: str):
     from .agents.builders import ALGORITHMS, agent_algorithm, build_agent, configure_loaded, load_config
 
     if agent_arg == "untrained":
-        config = load_config(lesson.algorithm, lesson.env_id)
+        config = load_config(lesson.algorithm, lesson.config_key)
         return build_agent(agent_algorithm(lesson.algorithm), lesson.make_env(), config=config, seed=0)
 
     path = pathlib.Path(agent_arg)
@@ -98,7 +98,7 @@ def cmd_train(args) -> int:
     from .training import ESTrainingOptions, Evaluator, TrainingOptions, short_mode, train, train_es
 
     lesson = _lesson(args.lesson)
-    config = load_config(lesson.algorithm, lesson.env_id)
+    config = load_config(lesson.algorithm, lesson.config_key)
     env_kwargs = {}
     if args.original_reward:
         if lesson.original_reward is None:

@@ -53,7 +53,29 @@ def test_every_lesson_record_can_make_its_env_and_names_real_plots():
         lo, hi = lesson.training_minutes
         assert 0 < lo <= hi
     env = LESSONS["ball_balance_robust"].make_env().unwrapped
-    assert env.randomize_ball and env.ball_mass_range == (0.5, 2.0)
+    assert env.randomize_ball and env.ball_mass_range == (0.4, 2.5) and env.ball_radius_range == (0.7, 1.3)
+
+
+class _StillPlate:
+    """Zero torques: the plate stays about where the reset put it, and the ball rolls off its tilt."""
+
+    def predict(self, obs, deterministic=True):
+        return np.zeros(2, dtype=np.float32), None
+
+
+def test_robust_evaluation_scores_the_balls_it_is_given():
+    from course_lib.lessons import ball_balance
+
+    balls = {"nominal": {}, **ball_balance.HEAVY_BALLS}
+    report = ball_balance.evaluate_robust(_StillPlate(), episodes=1, seed=3, balls=balls)
+    assert list(report["balls"]) == list(balls) and report["episodes"] == 3
+    table = ball_balance.robustness_table({"still plate": report})
+    assert table.splitlines()[0].split() == ["ball", "still", "plate"]
+    assert [line.split()[0] for line in table.splitlines()[1:]] == ["nominal", "4", "8"]
+    default = ball_balance.evaluate_robust(_StillPlate(), episodes=1, seed=3, stop_early=True)
+    assert set(default["balls"]) <= set(ball_balance.ROBUST_BALLS)
+    with pytest.raises(ValueError, match="at least one ball"):
+        ball_balance.evaluate_robust(_StillPlate(), episodes=1, balls={})
 
 
 # ----------------------------------------------------------------------------- pictures

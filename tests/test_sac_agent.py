@@ -72,3 +72,33 @@ def test_short_mode_caps_long_episodes(monkeypatch):
     assert 300 <= result.total_steps < 600 and max(result.episode_steps) <= 300
     assert "step budget" in result.stop_reason
     assert len(result.evaluation_statistics) == 1 and len(result.evaluation_returns[0]) == 1
+
+
+def test_the_robust_agent_sees_the_ball_scaled(tmp_path):
+    from course_lib.agents.networks import ScaledObservation
+    from course_lib.lessons import LESSONS
+
+    lesson = LESSONS["ball_balance_robust"]
+    cfg = load_config("sac", lesson.config_key)
+    assert lesson.config_key == "ball_balance_robust" and LESSONS["ball_balance"].config_key == ENV_ID
+    assert cfg["agent"] == load_config("sac", ENV_ID)["agent"]  # the same SAC, another input scaling
+    agent = build_agent("sac", lesson.make_env(), config=cfg, seed=0)
+    for net in (agent.policy.actor, agent.policy.critic, agent.policy.critic_target):
+        assert isinstance(net.features_extractor, ScaledObservation)
+    obs = np.zeros((1, 22), dtype=np.float32)
+    obs[0, 18:] = (0.5, -0.5, 0.025, 0.0054)  # previous torques, a 25 mm ball of twice the mass
+    seen = agent.policy.actor.features_extractor(th.as_tensor(obs))[0].numpy()
+    np.testing.assert_allclose(seen[18:], [0.5, -0.5, 1.25, 2.0], rtol=1e-6)  # radius / 20 mm, mass / 2.7 g
+    assert count(agent.policy.actor.features_extractor) == 0  # fixed, not learned
+    agent.save(tmp_path / "robust.zip")  # the divisors travel with the saved agent
+    loaded = type(agent).load(tmp_path / "robust.zip", device="cpu")
+    assert loaded.policy.actor.features_extractor.divisors == {20: 0.02, 21: 0.0027}
+    np.testing.assert_array_equal(loaded.predict(obs[0], deterministic=True)[0], agent.predict(obs[0], deterministic=True)[0])
+
+
+@pytest.mark.parametrize(("divisors", "message"), [({22: 1.0}, "outside"), ({3: 0.0}, "positive")])
+def test_bad_observation_divisors_are_refused(divisors, message):
+    from course_lib.agents.networks import ScaledObservation
+
+    with pytest.raises(ValueError, match=message):
+        ScaledObservation(gym.make(ENV_ID).observation_space, divisors)

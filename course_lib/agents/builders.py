@@ -2,8 +2,10 @@
 
 Each ``course_lib/configs/<algorithm>.yaml`` maps env ids to a block with ``agent`` (SB3
 constructor arguments), ``exploration`` (noise, in action units), ``gradient_threshold``,
-``networks`` (actor hidden units; critic ``observation`` / ``action`` / ``joint`` paths),
-``training`` and ``evaluator`` (see :mod:`course_lib.training.options`).
+``networks`` (actor hidden units; critic ``observation`` / ``action`` / ``joint`` paths;
+``observation_divisor``, ``{index: value}``, entries the networks see divided by a constant),
+``training`` and ``evaluator`` (see :mod:`course_lib.training.options`). A lesson that trains
+differently on the same env has a block of its own, under the lesson's name (``Lesson.config``).
 """
 
 from __future__ import annotations
@@ -20,7 +22,7 @@ from stable_baselines3 import DDPG, SAC, TD3
 from stable_baselines3.common.noise import NormalActionNoise, OrnsteinUhlenbeckActionNoise
 
 from .gradients import apply_gradient_threshold, apply_learning_rates
-from .networks import SACPathPolicy, TD3PathPolicy
+from .networks import SACPathPolicy, ScaledObservation, TD3PathPolicy
 
 __all__ = ["ALGORITHMS", "agent_algorithm", "load_config", "build_agent", "configure_loaded", "action_half_range"]
 
@@ -39,7 +41,8 @@ _ACTION_UNIT_KEYS = ("target_policy_noise", "target_noise_clip")  # TD3 options 
 
 
 def load_config(algorithm: str, env_id: str) -> dict[str, Any]:
-    """The config block of ``env_id`` in ``configs/<algorithm>.yaml`` (a deep copy)."""
+    """The config block of ``env_id`` (or of a lesson's own key) in ``configs/<algorithm>.yaml``
+    (a deep copy)."""
     algorithm = algorithm.lower()
     try:
         text = importlib.resources.files("course_lib.configs").joinpath(f"{algorithm}.yaml").read_text()
@@ -119,6 +122,9 @@ def build_agent(
         if isinstance(critic, dict) and (critic.get("observation") or critic.get("action")):
             policy_kwargs["critic_paths"] = {k: list(critic.get(k, [])) for k in ("observation", "action", "joint")}
             policy_kwargs["critic_paths"]["merge"] = critic.get("merge", "concat")
+    if nets.get("observation_divisor"):
+        policy_kwargs["features_extractor_class"] = ScaledObservation
+        policy_kwargs["features_extractor_kwargs"] = {"divisors": dict(nets["observation_divisor"])}
     if algorithm == "sac":
         if nets.get("actor_mean_head"):
             policy_kwargs["mean_head"] = list(nets["actor_mean_head"])

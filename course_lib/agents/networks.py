@@ -14,12 +14,23 @@ from __future__ import annotations
 from typing import Any
 
 import torch as th
+from gymnasium import spaces
 from stable_baselines3.common.policies import ContinuousCritic
+from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
 from stable_baselines3.sac.policies import SACPolicy
 from stable_baselines3.td3.policies import TD3Policy
 from torch import nn
 
-__all__ = ["CriticPaths", "PathQNetwork", "PathContinuousCritic", "SoftplusLogStd", "TD3PathPolicy", "SACPathPolicy", "describe"]
+__all__ = [
+    "ScaledObservation",
+    "CriticPaths",
+    "PathQNetwork",
+    "PathContinuousCritic",
+    "SoftplusLogStd",
+    "TD3PathPolicy",
+    "SACPathPolicy",
+    "describe",
+]
 
 
 def _mlp(sizes: list[int], activate_last: bool) -> list[nn.Module]:
@@ -32,6 +43,33 @@ def _mlp(sizes: list[int], activate_last: bool) -> list[nn.Module]:
 
 
 MERGES = ("concat", "add")
+
+
+class ScaledObservation(BaseFeaturesExtractor):
+    """The observation with some entries divided by fixed constants, before the networks see it.
+
+    ``divisors`` maps observation indices to the value that reads as 1: a ball's mass of
+    0.0027 kg divided by 0.0027 is an input of order 1, where the raw value would be nearly
+    invisible next to the other inputs. The divisors are a buffer of the module (saved with the
+    agent, never trained); the other entries pass unchanged.
+    """
+
+    def __init__(self, observation_space: spaces.Box, divisors: dict[int, float]):
+        n = int(spaces.utils.flatdim(observation_space))
+        super().__init__(observation_space, features_dim=n)
+        scale = th.ones(n)
+        for index, value in divisors.items():
+            index, value = int(index), float(value)
+            if not 0 <= index < n:
+                raise ValueError(f"observation_divisor: index {index} is outside the {n}-entry observation.")
+            if not value > 0:
+                raise ValueError(f"observation_divisor: entry {index} must be divided by a positive value, got {value}.")
+            scale[index] = 1.0 / value
+        self.register_buffer("scale", scale)
+        self.divisors = {int(k): float(v) for k, v in divisors.items()}
+
+    def forward(self, observations: th.Tensor) -> th.Tensor:
+        return th.flatten(observations, start_dim=1) * self.scale
 
 
 class CriticPaths(dict):

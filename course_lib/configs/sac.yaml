@@ -1,6 +1,6 @@
 # SAC hyperparameters, keyed by env id (rl-baselines3-zoo style).
 course_lib/KinovaBallBalance-v0:
-  agent:
+  agent: &ball_agent
     actor_learning_rate: 1.0e-4   # as in the original
     critic_learning_rate: 5.0e-4  # as in the original (also used for the entropy coefficient)
     buffer_size: 1000000
@@ -12,18 +12,31 @@ course_lib/KinovaBallBalance-v0:
     gradient_steps: 1
     ent_coef: auto                # entropy weight tuned towards the target entropy
   gradient_threshold: 1.0
-  networks:
+  networks: &ball_networks
     actor: [128, 64]              # common trunk
     actor_mean_head: [32]         # mean path: 32 units, then the action mean
     actor_std: softplus           # std path: linear -> ReLU -> softplus, as in the original
     critic: {observation: [], action: [], joint: [128, 64, 32]}  # [obs, action] joined first
-  training:
+  training: &ball_training
     max_episodes: 6000
     max_steps_per_episode: 1000
     score_averaging_window_length: 100
     stop_training_criteria: EvaluationStatistic
     stop_training_value: 700.0
     checkpoint_frequency: 10
-  evaluator:
+  evaluator: &ball_evaluator
     evaluation_frequency: 10      # the original evaluates every 100 episodes; 10 finds the bar sooner
     num_episodes: 5
+
+# Lesson 1's second agent (lesson ball_balance_robust): the same SAC on a new ball at every reset.
+# The ball's radius (observation 20) and mass (21) are inputs of 0.015-0.025 m and 0.0013-0.0068 kg,
+# too small beside the other inputs for the networks to tell balls apart; divided by the nominal
+# ball's they read about 1, and the agent can hold a heavy ball differently from a light one.
+ball_balance_robust:
+  agent: *ball_agent
+  gradient_threshold: 1.0
+  networks:
+    <<: *ball_networks
+    observation_divisor: {20: 0.02, 21: 0.0027}   # ball radius / 20 mm, ball mass / 2.7 g
+  training: *ball_training
+  evaluator: *ball_evaluator

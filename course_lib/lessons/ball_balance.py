@@ -17,6 +17,7 @@ __all__ = [
     "drop_test",
     "evaluate",
     "evaluate_robust",
+    "HEAVY_BALLS",
     "LESSON_RECORDS",
     "make_env",
     "OBSERVATION_NAMES",
@@ -149,15 +150,29 @@ ROBUST_BALLS = {
 }
 
 
-def evaluate_robust(agent, episodes: int | None = None, seed: int = 0, stop_early: bool = False) -> dict:
+#: Balls beyond the robust agent's training range (0.4 to 2.5 times the mass), for comparisons.
+HEAVY_BALLS = {
+    "4 x the mass": {"ball_mass": 4.0 * BallParameters.mass},
+    "8 x the mass": {"ball_mass": 8.0 * BallParameters.mass},
+}
+
+
+def evaluate_robust(
+    agent, episodes: int | None = None, seed: int = 0, stop_early: bool = False, balls: dict | None = None
+) -> dict:
     """The bar of :data:`BALL_BALANCE_ROBUST`: for each of its balls (:data:`ROBUST_BALLS`), a mean
     greedy return of at least ``mean_return`` over ``episodes`` random resets (the bar's unless
-    given) and the ball on the plate in every one. ``stop_early``: stop at the first ball that fails."""
+    given) and the ball on the plate in every one. ``stop_early``: stop at the first ball that fails.
+    ``balls``: other balls, ``{label: env keywords}`` (e.g. ``{**ROBUST_BALLS, **HEAVY_BALLS}``), scored
+    the same way."""
     bar = BALL_BALANCE_ROBUST.bar
     episodes = bar.episodes if episodes is None else episodes
+    balls = {label: ROBUST_BALLS[label] for label in bar["balls"]} if balls is None else dict(balls)
+    if not balls:
+        raise ValueError("balls: give at least one ball, {label: env keywords}.")
     per_ball, passed = {}, True
-    for label in bar["balls"]:
-        env = make_env(**ROBUST_BALLS[label])
+    for label, kwargs in balls.items():
+        env = make_env(**kwargs)
         try:
             runs = [simulate(agent, env=env, seed=seed + i) for i in range(episodes)]
         finally:
@@ -302,7 +317,7 @@ def robustness_table(reports: dict) -> str:
     """A text table of :func:`evaluate_robust` reports ``{agent label: report}``: mean return and
     drops for each ball."""
     labels = list(reports)
-    balls = list(ROBUST_BALLS)
+    balls = list(next(iter(reports.values()))["balls"])
     lines = [f"{'ball':<16}" + "".join(f"{label:>28}" for label in labels)]
     for ball in balls:
         cells = []
@@ -382,8 +397,9 @@ BALL_BALANCE_ROBUST = Lesson(
     ),
     check=evaluate_robust,
     training_minutes=(7, 14),
-    env_kwargs={"randomize_ball": True, "ball_mass_range": (0.5, 2.0), "ball_radius_range": (0.75, 1.25)},
-    published=False,  # no agent passes this bar on the tests' resets yet (the heavy ball is dropped)
+    # balls a little beyond the bar's on both sides, so that its extremes are not the edge of training
+    env_kwargs={"randomize_ball": True, "ball_mass_range": (0.4, 2.5), "ball_radius_range": (0.7, 1.3)},
+    config="ball_balance_robust",
     **_BALL_LESSON,
 )
 LESSON_RECORDS = (BALL_BALANCE, BALL_BALANCE_ROBUST)

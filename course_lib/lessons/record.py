@@ -99,6 +99,12 @@ class Lesson:
     track: str | None = None  # the body the recording's 3-D camera follows (walking robots)
     env_kwargs: dict | None = None  # what the agent trains on, beside the registered defaults
     published: bool = True  # a pretrained agent that passes the bar ships in pretrained/
+    config: str | None = None  # its block in configs/<algorithm>.yaml, where not the env id's
+
+    @property
+    def config_key(self) -> str:
+        """The key of this lesson's block in ``configs/<algorithm>.yaml``: ``config``, else the env id."""
+        return self.config or self.env_id
 
     def result_type(self):
         """The class of this lesson's training history (``TrainingResult`` or ``ESResult``)."""

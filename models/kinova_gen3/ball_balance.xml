@@ -29,8 +29,11 @@
   <compiler angle="radian" meshdir="assets"/>
 
   <!-- 1 ms physics step (the agent acts every 10 steps = 0.01 s); elliptic friction cones for
-       the ball's 6-D (sliding, torsional, rolling) contacts. -->
-  <option timestep="0.001" integrator="implicitfast" cone="elliptic"/>
+       the ball's 6-D (sliding, torsional, rolling) contacts. Semi-implicit Euler: with
+       implicitfast a ball heavier than the nominal one could spin up on a nearly still plate and
+       be thrown off it, or blow the simulation up (models/kinova_gen3/README.md, "Other balls");
+       the arm's joint damping is small, so an implicit integrator buys nothing here. -->
+  <option timestep="0.001" integrator="Euler" cone="elliptic"/>
 
   <statistic center="0.6 0 0.6" extent="1.0"/>
 
