@@ -396,7 +396,7 @@ BALL_BALANCE_ROBUST = Lesson(
         thresholds={"mean_return": 700.0, "balls": tuple(ROBUST_BALLS)},
     ),
     check=evaluate_robust,
-    training_minutes=(7, 14),
+    training_minutes=(4, 10),
     # balls a little beyond the bar's on both sides, so that its extremes are not the edge of training
     env_kwargs={"randomize_ball": True, "ball_mass_range": (0.4, 2.5), "ball_radius_range": (0.7, 1.3)},
     config="ball_balance_robust",
