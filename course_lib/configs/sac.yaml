@@ -29,7 +29,7 @@ course_lib/KinovaBallBalance-v0:
     num_episodes: 5
 
 # Lesson 1's second agent (lesson ball_balance_robust): the same SAC on a new ball at every reset.
-# The ball's radius (observation 20) and mass (21) are inputs of 0.015-0.025 m and 0.0013-0.0068 kg,
+# The ball's radius (observation 20) and mass (21) are inputs of 0.014-0.026 m and 0.0011-0.0068 kg,
 # too small beside the other inputs for the networks to tell balls apart; divided by the nominal
 # ball's they read about 1, and the agent can hold a heavy ball differently from a light one.
 ball_balance_robust:
