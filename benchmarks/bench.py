@@ -379,7 +379,7 @@ class TrainResult:
 
 def episode_limit(lesson: Lesson) -> int:
     """Steps per episode: the env's registered time limit (what stock SB3 sees), else the config's."""
-    config = load_config(lesson.algorithm, lesson.config_key)
+    config = lesson.load_config()
     return int(gym.spec(lesson.env_id).max_episode_steps or config.get("training", {}).get("max_steps_per_episode", 1000))
 
 
@@ -403,7 +403,7 @@ def stock_settings(lesson: Lesson, budget: Budget) -> dict:
     builder derived from the config (noise scales converted to SB3's [-1, 1] actions).
     """
     agent = course_agent(lesson, budget)
-    keys = set(load_config(lesson.algorithm, lesson.config_key).get("agent", {})) | {"learning_rate", "learning_starts"}
+    keys = set(lesson.load_config().get("agent", {})) | {"learning_rate", "learning_starts"}
     keys -= {"policy_kwargs", "actor_learning_rate", "critic_learning_rate"}  # set otherwise, or not by stock SB3
     settings = {key: getattr(agent, key) for key in sorted(keys) if hasattr(agent, key)}
     if getattr(agent, "action_noise", None) is not None:
@@ -416,7 +416,7 @@ def stock_model(lesson: Lesson, settings: dict):
     return ALGORITHMS[lesson.algorithm](
         "MlpPolicy",
         lesson.make_env(),
-        policy_kwargs={"net_arch": stock_net_arch(load_config(lesson.algorithm, lesson.config_key))},
+        policy_kwargs={"net_arch": stock_net_arch(lesson.load_config())},
         seed=SEED,
         device="cpu",
         **copy.deepcopy(settings),  # each model its own action noise

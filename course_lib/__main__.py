@@ -49,10 +49,10 @@ def _load_agent(lesson, agent_arg: str):
             return load_pretrained(lesson.pretrained)
         except PretrainedError as exc:
             raise SystemExit(f"error: {exc}") from None
-    from .agents.builders import ALGORITHMS, agent_algorithm, build_agent, configure_loaded, load_config
+    from .agents.builders import ALGORITHMS, agent_algorithm, build_agent, configure_loaded
 
     if agent_arg == "untrained":
-        config = load_config(lesson.algorithm, lesson.config_key)
+        config = lesson.load_config()
         return build_agent(agent_algorithm(lesson.algorithm), lesson.make_env(), config=config, seed=0)
 
     path = pathlib.Path(agent_arg)
@@ -93,12 +93,12 @@ def cmd_evaluate(args) -> int:
 
 
 def cmd_train(args) -> int:
-    from .agents.builders import agent_algorithm, build_agent, load_config
+    from .agents.builders import agent_algorithm, build_agent
     from .pretrained import library_versions, publish
     from .training import ESTrainingOptions, Evaluator, TrainingOptions, short_mode, train, train_es
 
     lesson = _lesson(args.lesson)
-    config = load_config(lesson.algorithm, lesson.config_key)
+    config = lesson.load_config()
     env_kwargs = {}
     if args.original_reward:
         if lesson.original_reward is None:

@@ -79,8 +79,11 @@ def test_the_robust_agent_sees_the_ball_scaled(tmp_path):
     from course_lib.lessons import LESSONS
 
     lesson = LESSONS["ball_balance_robust"]
-    cfg = load_config("sac", lesson.config_key)
+    cfg = lesson.load_config()
     assert lesson.config_key == "ball_balance_robust" and LESSONS["ball_balance"].config_key == ENV_ID
+    assert cfg == load_config("sac", "ball_balance_robust") and LESSONS["ball_balance"].load_config() == load_config(
+        "sac", ENV_ID
+    )
     assert cfg["agent"] == load_config("sac", ENV_ID)["agent"]  # the same SAC, another input scaling
     agent = build_agent("sac", lesson.make_env(), config=cfg, seed=0)
     for net in (agent.policy.actor, agent.policy.critic, agent.policy.critic_target):

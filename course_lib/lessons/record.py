@@ -106,6 +106,12 @@ class Lesson:
         """The key of this lesson's block in ``configs/<algorithm>.yaml``: ``config``, else the env id."""
         return self.config or self.env_id
 
+    def load_config(self) -> dict:
+        """This lesson's agent config: its block of ``configs/<algorithm>.yaml``, a fresh copy to change."""
+        from ..agents.builders import load_config
+
+        return load_config(self.algorithm, self.config_key)
+
     def result_type(self):
         """The class of this lesson's training history (``TrainingResult`` or ``ESResult``)."""
         from ..training import ESResult, TrainingResult
