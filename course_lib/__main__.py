@@ -117,10 +117,14 @@ def cmd_train(args) -> int:
         except Exception as exc:  # SB3 raises several kinds for a wrong or broken file
             raise SystemExit(f"error: --init-from {init}: not an agent of this lesson's networks ({exc}).") from None
         config["es"] = {**config.get("es", {}), **config.get("warm_start_es", {})}
+    kind = lesson.training_kind
+    if args.init_from and config.get("warm_start", {}).get("method") == "es":
+        kind = "es"  # this lesson's warm start is a stage of the ES-RL loop (the config's es and warm_start_es)
     run_dir = pathlib.Path(args.run_dir or f"runs/{lesson.pretrained}_seed{args.seed}")
-    if (args.workers is not None or args.ray_address) and lesson.training_kind != "es":
+    if (args.workers is not None or args.ray_address) and kind != "es":
         raise SystemExit(
-            f"error: --workers and --ray-address are for the ES-TD3 lessons; {lesson.name!r} trains one agent on one env."
+            f"error: --workers and --ray-address are for the ES-TD3 lessons (and for warm starts that the config trains by "
+            f"the ES-RL loop); {lesson.name!r} trains one agent on one env here."
         )
     if args.confirm and not args.until_bar:
         raise SystemExit("error: --confirm N adds resets to --until-bar's check; give --until-bar as well.")
@@ -151,7 +155,7 @@ def cmd_train(args) -> int:
             print(f"stop criterion met at {model.num_timesteps} steps; bar: {json.dumps(brief, default=float)}", flush=True)
             return report["passed"], report
 
-    if lesson.training_kind == "es":  # the evolution-strategy loop over a population of TD3 actors
+    if kind == "es":  # the evolution-strategy loop over a population of TD3 (or DDPG) actors
         es = {**config["es"], "seed": args.seed, "progress_bar": not args.no_progress, "verbose": 1 if args.no_progress else 0}
         if args.max_episodes:
             es["max_generations"] = args.max_episodes

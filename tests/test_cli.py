@@ -87,6 +87,33 @@ def test_td3_baseline_of_the_es_lesson(tmp_path, monkeypatch, capsys):
         main(["train", "watertank", "--ray-address", "127.0.0.1:6379"])
 
 
+def test_the_quadrupeds_warm_start_is_a_stage_of_the_es_loop(tmp_path, monkeypatch, capsys):
+    import dataclasses
+
+    from course_lib.lessons import LESSONS
+    from course_lib.training import ESResult
+
+    monkeypatch.setenv("COURSE_SHORT", "1")
+    asked = []  # the bar at the end (200 full episodes of a walker) is not what this test is about
+
+    def check(agent, episodes, seed, stop_early=False, **kwargs):
+        asked.append(type(agent).__name__)
+        return {"passed": False, "episodes": 0}
+
+    monkeypatch.setitem(LESSONS, "quadruped", dataclasses.replace(LESSONS["quadruped"], check=check))
+    run_dir = tmp_path / "stage2"
+    walker = "pretrained/stages/quadruped_ddpg_original_reward.zip"
+    argv = ["train", "quadruped", "--seed", "0", "--init-from", walker, "--run-dir", str(run_dir), "--no-progress"]
+    assert main([*argv, "--workers", "0"]) == 0
+    out = capsys.readouterr().out
+    assert "Generation" in out and "generations" in out  # the ES loop's report, not SB3's episodes
+    result = ESResult.load(run_dir / "final.result.json")
+    assert 1 <= result.num_generations <= 2 and result.total_steps > 0
+    assert asked == ["DDPG"]  # the loop's mean policy, in the lesson's DDPG agent
+    with pytest.raises(SystemExit, match="trains one agent on one env"):  # stage 1 is plain DDPG
+        main(["train", "quadruped", "--workers", "0", "--run-dir", str(tmp_path / "stage1")])
+
+
 def test_simulate_every_lesson_with_a_figure(capsys, tmp_path):
     from course_lib.lessons import published_lessons
 

@@ -15,11 +15,38 @@ course_lib/QuadrupedWalk-v0:
     std: 0.1                     # action units ([-1, 1] normalised torques)
     mean_attraction: 1.0
   gradient_threshold: 1.0
-  warm_start:                    # with --init-from: an actor and critic trained on another reward
-    critic_warmup_steps: 20000   # the actor waits while the critic learns this reward's values
+  # With --init-from (stage 2: from the stage-1 walker, trained on the original's reward, to the
+  # course's reward): fine-tuned by gradient, DDPG lost the walk under every fall cost tried, so
+  # this stage is lesson 3's evolution strategy around the walker's actor (the distribution's mean
+  # is returned); the walker's DDPG actor and critic are the loop's gradient-trained half.
+  warm_start:
+    method: es
     agent:
-      actor_learning_rate: 1.0e-4  # then it changes slowly: at 1e-3 the walker forgot how to walk
+      actor_learning_rate: 1.0e-4
       critic_learning_rate: 1.0e-3
+  es:                            # lesson 3's loop options (es_td3.yaml), the quadruped's stop value
+    population_size: 25
+    percentage_elite_size: 50
+    max_generations: 60
+    max_steps_per_episode: 400
+    train_epochs: 50
+    evaluations_per_individual: 1
+    population_update_method: WeightedMixing
+    initial_standard_deviation: 0.25
+    initial_standard_deviation_bias: 0.25
+    score_averaging_window_length: 10
+    stop_training_criteria: GenerationReward
+    stop_training_value: 300.0
+    returned_policy: BestPolicy
+    parallel_backend: processes
+    num_workers: 2
+  warm_start_es:                 # the biped's warm-start search (es_td3.yaml): narrow, 5 episodes an actor
+    initial_standard_deviation: 0.01
+    initial_standard_deviation_bias: 0.01
+    damping: 1.0e-4
+    evaluations_per_individual: 5
+    gradient_steps_per_epoch: 41
+    returned_policy: MeanPolicy
   networks:
     actor: [256, 256]
     critic: {observation: [256], action: [256], joint: [256]}

@@ -20,7 +20,7 @@ HEAD_SITE, TAIL_SITE = "head", "tail"
 FOOT_FORCE_SENSOR = "foot_force"  # the env's contact sensor on each foot: f"{leg}_foot_force"
 
 #: The course's additions to the original's reward (see ``LeggedRobotEnv``), as registered:
-FALL_PENALTY = 100.0  # paid once, on a step that ends the episode by a termination rule
+FALL_PENALTY = 200.0  # paid once, on a step that ends the episode by a termination rule
 ROLL_WEIGHT = 20.0  # -ROLL_WEIGHT * roll^2 per step
 EXTRA_ALIVE_BONUS = 0.0  # per step, beside the original's alive bonus
 

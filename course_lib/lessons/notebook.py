@@ -71,10 +71,10 @@ def show_shipped_training(lesson, plot: bool = True, losses: bool = False) -> di
     if plot:
         history = pretrained_dir() / f"{lesson.pretrained}.result.json"
         if history.is_file():
-            result = lesson.result_type().load(history)
+            result = lesson.result_type(entry).load(history)
             result.plot(title=f"Training of the shipped agent {lesson.pretrained}")
             plt.show()
-            if losses and lesson.training_kind == "sb3":
+            if losses and not entry.get("generations"):  # an SB3 run's actor and critic losses
                 from ..viz.plots import plot_losses
 
                 plot_losses(result)
