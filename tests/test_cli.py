@@ -90,7 +90,7 @@ def test_td3_baseline_of_the_es_lesson(tmp_path, monkeypatch, capsys):
 def test_the_quadrupeds_warm_start_is_a_stage_of_the_es_loop(tmp_path, monkeypatch, capsys):
     import dataclasses
 
-    from course_lib.lessons import LESSONS
+    from course_lib.lessons import LESSONS, Lesson
     from course_lib.training import ESResult
 
     monkeypatch.setenv("COURSE_SHORT", "1")
@@ -101,6 +101,14 @@ def test_the_quadrupeds_warm_start_is_a_stage_of_the_es_loop(tmp_path, monkeypat
         return {"passed": False, "episodes": 0}
 
     monkeypatch.setitem(LESSONS, "quadruped", dataclasses.replace(LESSONS["quadruped"], check=check))
+    lesson_config = Lesson.load_config
+
+    def small_buffer(self):  # the checkpoints would write a 1e6-transition buffer (~400 MB)
+        config = lesson_config(self)
+        config["agent"]["buffer_size"] = 10_000
+        return config
+
+    monkeypatch.setattr(Lesson, "load_config", small_buffer)
     run_dir = tmp_path / "stage2"
     walker = "pretrained/stages/quadruped_ddpg_original_reward.zip"
     argv = ["train", "quadruped", "--seed", "0", "--init-from", walker, "--run-dir", str(run_dir), "--no-progress"]

@@ -40,11 +40,12 @@ course_lib/QuadrupedWalk-v0:
     returned_policy: BestPolicy
     parallel_backend: processes
     num_workers: 2
-  warm_start_es:                 # the biped's warm-start search (es_td3.yaml): narrow, 5 episodes an actor
-    initial_standard_deviation: 0.01
-    initial_standard_deviation_bias: 0.01
-    damping: 1.0e-4
-    evaluations_per_individual: 5
+  warm_start_es:                 # the biped's warm-start search (es_td3.yaml), narrow, but each actor
+    initial_standard_deviation: 0.01     # scored over 2 episodes of 30 s instead of 5 of the env's
+    initial_standard_deviation_bias: 0.01  # 10 s: the walker's gait drifts slowly towards a fall
+    damping: 1.0e-4                # (1 in 100 within 10 s, 20 in 100 within 30 s), which selection
+    evaluations_per_individual: 2  # sees in 30 s and hardly in 10
+    max_steps_per_episode: 1200
     gradient_steps_per_epoch: 41
     returned_policy: MeanPolicy
   networks:

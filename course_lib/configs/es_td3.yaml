@@ -79,15 +79,17 @@ course_lib/BipedWalk-v0:
   # With --init-from (a warm start from an agent that already walks): a narrow search
   # distribution (std 0.01, and a variance floor of 1e-4 instead of 1e-3, whose std of 0.03
   # already makes most actors near the walking one fall), so that the population starts near
-  # the walking actor instead of scattering it. Each actor's fitness is its mean over 5 episodes:
-  # with one, an actor that falls 1 time in 20 is rarely caught, so selection cannot see safety.
-  # The TD3 updates stay those of one episode per actor (41 mini-batches an epoch). The
-  # distribution mean is returned, the policy a whole elite agrees on, rather than the luckiest
-  # single episode.
+  # the walking actor instead of scattering it. Each actor's fitness is its mean over 2 episodes
+  # of 30 s (the env's 10 s limit lengthened for the search only): an actor that falls 1 time in
+  # 100 within 10 s is rarely caught by 10 s episodes, and falls about 3 times as often within 30 s,
+  # so selection can see safety. The TD3 updates stay those of one 10 s episode per actor (41
+  # mini-batches an epoch). The distribution mean is returned, the policy a whole elite agrees
+  # on, rather than the luckiest single episode.
   warm_start_es:
     initial_standard_deviation: 0.01
     initial_standard_deviation_bias: 0.01
     damping: 1.0e-4
-    evaluations_per_individual: 5
+    evaluations_per_individual: 2
+    max_steps_per_episode: 1200
     gradient_steps_per_epoch: 41
     returned_policy: MeanPolicy

@@ -220,6 +220,5 @@ QUADRUPED = Lesson(
     plot_run=plot_run,
     **walking_record_fields(QuadrupedWalkEnv, simulate, evaluate, OBSERVATION_NAMES, side_angle="roll"),
     training_minutes=(60, 120),
-    published=False,  # no agent passes the bar yet: the notebook trains its own
 )
 LESSON_RECORDS = (QUADRUPED,)
