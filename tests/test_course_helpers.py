@@ -37,6 +37,20 @@ def test_agent_to_use_switches_to_the_shipped_agent_only_in_short_mode(monkeypat
     assert notebook.bar_episodes(LESSONS["biped"]) == 3
 
 
+@pytest.mark.parametrize("name", ["quadruped", "biped", "watertank"])
+def test_shipped_training_names_its_commands_and_plots_its_history(name, capsys):
+    import matplotlib.pyplot as plt
+
+    lesson = LESSONS[name]
+    entry = notebook.show_shipped_training(lesson, losses=True)
+    out = capsys.readouterr().out
+    assert entry["command"] in out and f"{entry['steps']:,} environment steps" in out
+    if entry.get("warm_start"):  # a staged agent: where it started and the command that made that
+        assert entry["warm_start"]["command"] in out
+    assert plt.get_fignums(), "the training history is plotted"
+    plt.close("all")
+
+
 def test_bar_summary_reports_falls_noise_and_a_short_check():
     lesson = LESSONS["quadruped"]
     report = {"passed": False, "episodes": 3, "mean_return": 12.0, "best_return": 20.0, "falls": 1, "noisy": {"falls": 2}}

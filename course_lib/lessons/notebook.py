@@ -68,6 +68,8 @@ def show_shipped_training(lesson, plot: bool = True, losses: bool = False) -> di
     if entry.get("warm_start"):
         ws = entry["warm_start"]
         print(f"started from: {ws['description']}")
+        if ws.get("command"):
+            print(f"  made by:    {ws['command']}")
     if plot:
         history = pretrained_dir() / f"{lesson.pretrained}.result.json"
         if history.is_file():
