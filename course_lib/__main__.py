@@ -165,14 +165,11 @@ def cmd_train(args) -> int:
                 es["num_workers"] = max(1, args.workers)
         elif args.workers is not None:
             es.update(parallel_backend="processes" if args.workers > 0 else "none", num_workers=max(1, args.workers))
-        es_env_kwargs = dict(env_kwargs)
-        if es["max_steps_per_episode"] > lesson.max_episode_steps:  # actors scored on longer episodes than the bar's
-            es_env_kwargs["max_episode_steps"] = es["max_steps_per_episode"]
         result = train_es(
             agent,
             lesson.env_id,
             ESTrainingOptions.from_dict(es),
-            env_kwargs=es_env_kwargs,
+            env_kwargs=env_kwargs,
             checkpoint_dir=run_dir,
             resume=args.resume,
             stop_condition=stop_condition,

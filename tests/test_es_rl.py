@@ -365,6 +365,16 @@ def test_bad_env_fn():
         ESTrainer(tiny_agent(), gym.make(ENV_ID))
 
 
+def test_episodes_longer_than_the_registration_lengthen_the_search_envs():
+    limit = gym.spec(ENV_ID).max_episode_steps  # Pendulum-v1: 200
+    longer = ESTrainer(tiny_agent(), ENV_ID, tiny_options(max_steps_per_episode=limit + 50))
+    assert longer.env_fn().spec.max_episode_steps == limit + 50
+    shorter = ESTrainer(tiny_agent(), ENV_ID, tiny_options(max_steps_per_episode=limit - 50))
+    assert shorter.env_fn().spec.max_episode_steps == limit  # the registration's, untouched
+    given = ESTrainer(tiny_agent(), ENV_ID, tiny_options(max_steps_per_episode=limit + 50), env_kwargs={"max_episode_steps": 999})
+    assert given.env_fn().spec.max_episode_steps == 999  # the caller's own limit wins
+
+
 # ----------------------------------------------------------------------------- backends
 def _run_backend(backend, env_fn=ENV_ID):
     agent = tiny_agent()

@@ -14,6 +14,7 @@ import pathlib
 import pickle
 from collections.abc import Callable
 
+import gymnasium as gym
 import numpy as np
 import torch as th
 from stable_baselines3 import TD3
@@ -158,7 +159,10 @@ class ESTrainer:
         template of every individual and its replay buffer is the shared buffer.
     env_fn : str or callable
         A gym env id (with ``env_kwargs``) or a zero-argument callable that makes the env;
-        each evaluation worker builds its own. Must pickle for the parallel backends.
+        each evaluation worker builds its own. Must pickle for the parallel backends. For an id
+        whose registered time limit is shorter than ``options.max_steps_per_episode``, the
+        search's envs get that many steps (``max_episode_steps``), so actors can be scored over
+        longer episodes than the registration's.
     options : ESTrainingOptions
     checkpoint_dir : path, optional
         Where checkpoints (agent, replay buffer, distribution, history) go every
@@ -200,6 +204,10 @@ class ESTrainer:
         if stop_condition is not None and not callable(stop_condition):
             raise TypeError("stop_condition must be a callable stop_condition(agent) -> (passed, report), or None.")
         self.agent = agent
+        if isinstance(env_fn, str):
+            limit = gym.spec(env_fn).max_episode_steps
+            if limit is not None and options.max_steps_per_episode > limit:
+                env_kwargs = {"max_episode_steps": options.max_steps_per_episode, **(env_kwargs or {})}
         self.env_fn = make_env_fn(env_fn, env_kwargs)
         self.options = options
         self.checkpoint_dir = pathlib.Path(checkpoint_dir) if checkpoint_dir else None
