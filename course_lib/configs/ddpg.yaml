@@ -24,30 +24,24 @@ course_lib/QuadrupedWalk-v0:
     agent:
       actor_learning_rate: 1.0e-4
       critic_learning_rate: 1.0e-3
-  es:                            # lesson 3's loop options (es_td3.yaml), the quadruped's stop value
-    population_size: 25
-    percentage_elite_size: 50
-    max_generations: 60
-    max_steps_per_episode: 400
+  es:                            # lesson 3's loop (es_td3.yaml) with the biped's narrow warm-start
+    population_size: 25          # search, but each actor scored over 2 episodes of 30 s instead of
+    percentage_elite_size: 50    # 5 of the env's 10 s: the walker's gait drifts slowly towards a
+    max_generations: 60          # fall (1 in 100 within 10 s, 20 in 100 within 30 s), which
+    max_steps_per_episode: 1200  # selection sees in 30 s and hardly in 10
     train_epochs: 50
-    evaluations_per_individual: 1
+    evaluations_per_individual: 2
     population_update_method: WeightedMixing
-    initial_standard_deviation: 0.25
-    initial_standard_deviation_bias: 0.25
+    initial_standard_deviation: 0.01
+    initial_standard_deviation_bias: 0.01
+    damping: 1.0e-4
+    gradient_steps_per_epoch: 41
     score_averaging_window_length: 10
     stop_training_criteria: GenerationReward
     stop_training_value: 300.0
-    returned_policy: BestPolicy
+    returned_policy: MeanPolicy
     parallel_backend: processes
     num_workers: 2
-  warm_start_es:                 # the biped's warm-start search (es_td3.yaml), narrow, but each actor
-    initial_standard_deviation: 0.01     # scored over 2 episodes of 30 s instead of 5 of the env's
-    initial_standard_deviation_bias: 0.01  # 10 s: the walker's gait drifts slowly towards a fall
-    damping: 1.0e-4                # (1 in 100 within 10 s, 20 in 100 within 30 s), which selection
-    evaluations_per_individual: 2  # sees in 30 s and hardly in 10
-    max_steps_per_episode: 1200
-    gradient_steps_per_epoch: 41
-    returned_policy: MeanPolicy
   networks:
     actor: [256, 256]
     critic: {observation: [256], action: [256], joint: [256]}

@@ -4,7 +4,7 @@ agent in short mode, show how the shipped agent was trained, and report the succ
 from __future__ import annotations
 
 from ..pretrained import PretrainedError, load_manifest, load_pretrained, pretrained_dir
-from ..training import short_mode
+from ..training import ESResult, TrainingResult, short_mode
 
 __all__ = ["costs", "agent_to_use", "show_shipped_training", "bar_summary", "bar_episodes", "record_and_show", "lesson_blueprint"]
 
@@ -73,10 +73,11 @@ def show_shipped_training(lesson, plot: bool = True, losses: bool = False) -> di
     if plot:
         history = pretrained_dir() / f"{lesson.pretrained}.result.json"
         if history.is_file():
-            result = lesson.result_type(entry).load(history)
+            by_es = bool(entry.get("generations"))  # the agent's last stage: the ES-RL loop, or one SB3 run
+            result = (ESResult if by_es else TrainingResult).load(history)
             result.plot(title=f"Training of the shipped agent {lesson.pretrained}")
             plt.show()
-            if losses and not entry.get("generations"):  # an SB3 run's actor and critic losses
+            if losses and not by_es:  # an SB3 run's actor and critic losses
                 from ..viz.plots import plot_losses
 
                 plot_losses(result)

@@ -112,15 +112,6 @@ class Lesson:
 
         return load_config(self.algorithm, self.config_key)
 
-    def result_type(self, entry: dict | None = None):
-        """The class of this lesson's training history (``TrainingResult`` or ``ESResult``); given
-        a manifest ``entry``, of that agent's last stage (``ESResult`` where it counts generations)."""
-        from ..training import ESResult, TrainingResult
-
-        if entry is not None:
-            return ESResult if entry.get("generations") else TrainingResult
-        return ESResult if self.training_kind == "es" else TrainingResult
-
     @property
     def env_spec(self) -> gym.envs.registration.EnvSpec:
         """The env's Gymnasium registration, made from this record (see ``register_envs``)."""
