@@ -1,12 +1,23 @@
-"""Seeded training gives the recorded numbers, to the last bit.
+"""Seeded training gives the recorded numbers: to float rounding on any x86 CPU, and exactly
+where one run computes the same thing twice.
 
-``tests/data/golden_training.json`` holds values recorded before the training layer was
-restructured: for short seeded runs of each training kind (SB3 TD3 / DDPG / SAC through
-``train``, and ES-TD3 through ``train_es``: the original loop, CEM-RL's variant, and a run
-resumed from a checkpoint), the episode rewards, losses, fitnesses, counters and the final actor
-parameters (and a sha256 of every policy tensor). The same runs must give them again, and an
-SB3 run interrupted mid-episode and resumed from its last checkpoint must give the numbers of
-the run that was never interrupted.
+``tests/data/golden_training.json`` holds values recorded on one machine (an Intel Xeon) for
+short seeded runs of each training kind (SB3 TD3 / DDPG / SAC through ``train``, and ES-TD3
+through ``train_es``: the original loop, CEM-RL's variant, and a run resumed from a
+checkpoint): the episode rewards, losses, fitnesses, counters and the final actor parameters.
+
+*Tolerant*: the recorded floats. Another CPU takes other code paths in MKL (the BLAS under
+torch), whose sums round differently in the last digits: an AMD EPYC gave -126.13943654438481
+where the Xeon recorded -126.13943684240803. So a float is compared to
+``RTOL * max|recorded|`` over its array (:func:`_assert_close`), ``RTOL = 1e-5``. Measured on the
+Xeon by forcing MKL's other code paths (``MKL_CBWR=COMPATIBLE`` and ``AVX2``, the paths another
+CPU takes), every run stays within 2.5 % of that tolerance; a real change goes far outside it: a
+critic learning rate 0.1 % larger moves the TD3 run's critic losses 30 times the tolerance and its
+actor 4.5 times (:func:`test_the_tolerance_sees_a_small_real_change`). Integers, booleans and
+counters are compared exactly.
+
+*Exact*: a run interrupted and resumed from its checkpoint against the same run never
+interrupted, both made in the same test on the same machine.
 
 The runs use Pendulum-v1 (Gymnasium's, which does not change with the course) with tiny
 networks, and agents with the course's own parts: critic paths, the per-parameter gradient
@@ -111,7 +122,7 @@ def _sb3_record(agent, result) -> dict:
         "num_timesteps": int(agent.num_timesteps),
         "buffer_size": int(agent.replay_buffer.size()),
         "actor": _vector(agent.actor),
-        "policy_sha256": _digest(agent),
+        "policy_sha256": _digest(agent),  # compared only between two runs on one machine
     }
     if hasattr(agent, "log_ent_coef"):
         record["ent_coef"] = float(agent.log_ent_coef.exp().item())
@@ -170,7 +181,7 @@ def _es_record(trainer, result) -> dict:
         "rl_actor": _floats(trainer.rl_actor_parameters),
         "mean": _floats(trainer.mean),
         "variance": _floats(trainer.variance),
-        "policy_sha256": _digest(agent),
+        "policy_sha256": _digest(agent),  # compared only between two runs on one machine
     }
 
 
@@ -227,22 +238,58 @@ def _run(name: str, tmp: pathlib.Path) -> dict:
     return func(tmp) if name.endswith("resumed") else func()
 
 
-def _assert_same(got, want, where: str):
+#: Relative tolerance of a recorded float, against the largest magnitude in its array (see the
+#: module docstring for why it is this).
+RTOL = 1e-5
+#: What only an exact comparison can check: not kept in the recorded file.
+EXACT_ONLY = ("policy_sha256",)
+
+
+def _recorded(record: dict) -> dict:
+    """``record`` as the golden file keeps it (without what only an exact comparison checks)."""
+    return {k: v for k, v in record.items() if k not in EXACT_ONLY}
+
+
+def _assert_same(got, want, where: str, rtol: float = 0.0):
+    """``got`` equals ``want``: exactly (``rtol=0``), or each float array within
+    ``rtol * max|want|`` of its array; integers, booleans and strings always exactly."""
     if isinstance(want, dict):
         assert set(got) == set(want), f"{where}: keys {sorted(got)} != {sorted(want)}"
         for key in want:
-            _assert_same(got[key], want[key], f"{where}.{key}")
+            _assert_same(got[key], want[key], f"{where}.{key}", rtol)
     elif isinstance(want, list):
         assert len(got) == len(want), f"{where}: length {len(got)} != {len(want)}"
         if want and isinstance(want[0], list):
             for i, (g, w) in enumerate(zip(got, want, strict=True)):
-                _assert_same(g, w, f"{where}[{i}]")
+                _assert_same(g, w, f"{where}[{i}]", rtol)
+        elif rtol and want and isinstance(want[0], float):
+            _assert_floats_close(np.asarray(got, dtype=float), np.asarray(want, dtype=float), where, rtol)
         else:
             np.testing.assert_array_equal(np.asarray(got), np.asarray(want), err_msg=where)
-    elif isinstance(want, float) and math.isnan(want):
-        assert math.isnan(got), f"{where}: {got} != nan"
+    elif isinstance(want, float):
+        if rtol:
+            _assert_floats_close(np.asarray([got], dtype=float), np.asarray([want], dtype=float), where, rtol)
+        elif math.isnan(want):
+            assert math.isnan(got), f"{where}: {got} != nan"
+        else:
+            assert got == want, f"{where}: {got!r} != {want!r}"
     else:
         assert got == want, f"{where}: {got!r} != {want!r}"
+
+
+def _assert_floats_close(got: np.ndarray, want: np.ndarray, where: str, rtol: float) -> None:
+    """NaN where NaN was recorded; elsewhere within ``rtol`` times the array's largest magnitude."""
+    np.testing.assert_array_equal(np.isnan(got), np.isnan(want), err_msg=f"{where}: NaN in other places")
+    finite = ~np.isnan(want)
+    if not finite.any():
+        return
+    scale = float(np.max(np.abs(want[finite])))
+    np.testing.assert_allclose(got[finite], want[finite], rtol=0, atol=rtol * scale, err_msg=where)
+
+
+def _assert_close(got: dict, want: dict, where: str) -> None:
+    """A run's record against the recorded one, to float rounding on another CPU."""
+    _assert_same(_recorded(got), want, where, RTOL)
 
 
 @pytest.fixture(autouse=True)
@@ -253,7 +300,16 @@ def full_mode(monkeypatch):
 @pytest.mark.parametrize("name", list(RUNS))
 def test_seeded_training_gives_the_recorded_numbers(name, tmp_path):
     golden = json.loads(GOLDEN.read_text())
-    _assert_same(_run(name, tmp_path), golden[name], name)
+    _assert_close(_run(name, tmp_path), golden[name], name)
+
+
+def test_the_tolerance_sees_a_small_real_change(monkeypatch):
+    """The guard is not blind: a critic learning rate 0.1 % larger fails it."""
+    config = {**COURSE_CONFIG, "agent": {**COURSE_CONFIG["agent"], "critic_learning_rate": 1.001e-3}}
+    monkeypatch.setitem(globals(), "COURSE_CONFIG", config)
+    golden = json.loads(GOLDEN.read_text())
+    with pytest.raises(AssertionError):
+        _assert_close(run_td3(), golden["td3"], "td3")
 
 
 class _Interrupt(BaseCallback):
@@ -290,14 +346,24 @@ class _Interrupt(BaseCallback):
 )
 def test_interrupted_run_resumes_as_the_uninterrupted_one(tmp_path, name, build, options, evaluator, at_step):
     """A run interrupted mid-episode and resumed from its last checkpoint (written between two
-    episodes) gives the recorded numbers of the run that was never interrupted."""
-    kw = dict(options=options, evaluator=evaluator, checkpoint_dir=tmp_path, progress_bar=False)
+    episodes) gives, to the last bit, the numbers of the same run never interrupted (made here)."""
+    uninterrupted = build()
+    whole = train(uninterrupted, options=options, evaluator=evaluator, progress_bar=False)
+    kw = dict(options=options, evaluator=evaluator, checkpoint_dir=tmp_path / "run", progress_bar=False)
     with pytest.raises(KeyboardInterrupt):
         train(build(), callbacks=[_Interrupt(at_step)], **kw)
     agent = build()  # a new process builds a fresh agent
     result = train(agent, resume=True, **kw)
-    golden = json.loads(GOLDEN.read_text())
-    _assert_same(_sb3_record(agent, result), golden[name], f"{name} resumed")
+    _assert_same(_sb3_record(agent, result), _sb3_record(uninterrupted, whole), f"{name} resumed")
+
+
+def test_interrupted_es_run_resumes_as_the_uninterrupted_one(tmp_path):
+    """Two generations, a checkpoint, a new process's trainer resuming to three: the numbers of
+    three generations straight, to the last bit."""
+    straight = build_agent("td3", gym.make(ENV_ID), config=ES_CONFIG, seed=3)
+    trainer = ESTrainer(straight, ENV_ID, _es_options(max_generations=3))
+    whole = _es_record(trainer, trainer.train())
+    _assert_same(_run("es_resumed", tmp_path), whole, "es resumed")
 
 
 def record(path: pathlib.Path = GOLDEN) -> dict:
@@ -308,7 +374,7 @@ def record(path: pathlib.Path = GOLDEN) -> dict:
     out = {}
     for name in RUNS:
         with tempfile.TemporaryDirectory() as tmp:
-            out[name] = _run(name, pathlib.Path(tmp))
+            out[name] = _recorded(_run(name, pathlib.Path(tmp)))
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(json.dumps(out, indent=1) + "\n")
     return out
