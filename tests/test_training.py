@@ -237,7 +237,7 @@ def test_checkpoint_and_resume_keep_experience_and_history(tmp_path):
     opts = TrainingOptions(max_episodes=2, max_steps_per_episode=100, stop_training_criteria="None", checkpoint_frequency=1)
     agent = small_agent()
     first = train(agent, options=opts, checkpoint_dir=tmp_path, progress_bar=False)
-    assert first.episodes == 2 and (tmp_path / "replay_buffer.pkl").is_file()
+    assert first.episodes == 2 and (tmp_path / "replay_buffer.npz").is_file()
     weights = {k: v.clone() for k, v in agent.policy.state_dict().items()}
 
     fresh = small_agent(seed=1)  # a new process would start from a fresh agent

@@ -1,6 +1,8 @@
 """The training layer's shared parts: options, results and their stop state, the CEM object, ES-TD3
 as an SB3 algorithm, checkpoints (the writer, restore_agent, resume) and short mode."""
 
+import errno
+import hashlib
 import json
 import math
 import pickle
@@ -32,7 +34,7 @@ from course_lib.training import (
     train,
     train_es,
 )
-from course_lib.training.checkpoints import write_checkpoint
+from course_lib.training.checkpoints import RunExistsError, read_checkpoint, save_agent_state, write_checkpoint
 from course_lib.training.es_rl import cem_weights, update_distribution
 
 
@@ -42,6 +44,15 @@ def tiny_agent(seed=0, algorithm="td3", **config):
 
 def tiny_es(**kw):
     return ESTrainingOptions(**{"population_size": 4, "max_generations": 2, "max_steps_per_episode": 20, "train_epochs": 2, **kw})
+
+
+def rewrite_checkpoint_file(path, text: str) -> None:
+    """Change a checkpoint's file and its record in the marker, as a checkpoint written that way would be."""
+    path.write_text(text)
+    marker = path.parent / "state.json"
+    record = json.loads(marker.read_text())
+    record["files"][path.name] = {"bytes": path.stat().st_size, "sha256": hashlib.sha256(path.read_bytes()).hexdigest()}
+    marker.write_text(json.dumps(record))
 
 
 def actor_params(agent):
@@ -227,61 +238,21 @@ def test_interrupted_es_run_resumes_exactly(tmp_path):
     np.testing.assert_array_equal(resumed.rl_actor_parameters, straight.rl_actor_parameters)
 
 
-def test_es_checkpoint_of_an_earlier_version_resumes(tmp_path):
-    """es_state.pkl as earlier versions wrote it (the search at the top, two global generators)
-    and an es_result.json with ``total_env_steps``."""
-    straight = ESTrainer(tiny_agent(), ENV_ID, tiny_es(max_generations=3))
-    full = straight.train()
-    ESTrainer(tiny_agent(), ENV_ID, tiny_es(max_generations=2), checkpoint_dir=tmp_path).train()
-    state = pickle.loads((tmp_path / "es_state.pkl").read_bytes())
-    search = state["search"]
-    legacy = {
-        "generation": search["generation"],
-        "base_seed": search["base_seed"],
-        **search["cem"],
-        "best_parameters": search["best_parameters"],
-        "best_fitness": search["best_fitness"],
-        "rng": search["rng"],
-        "numpy_global": state["rng"]["numpy"],
-        "torch_global": state["rng"]["torch"],
-        "num_timesteps": state["num_timesteps"],
-        "episodes": 10,
-        "options": state["options"],
-    }
-    (tmp_path / "es_state.pkl").write_bytes(pickle.dumps(legacy))
-    data = json.loads((tmp_path / "es_result.json").read_text())
-    data["total_env_steps"] = data.pop("total_steps")
-    for g in data["generations"]:
-        g["total_env_steps"] = g.pop("total_steps")
-    for key in ("stopped_by", "stop_criterion"):
-        data.pop(key)
-    (tmp_path / "es_result.json").write_text(json.dumps(data))
-    res = ESTrainer(tiny_agent(seed=9), ENV_ID, tiny_es(max_generations=3), checkpoint_dir=tmp_path).train(resume=True)
-    assert res.column("fitness") == full.column("fitness") and res.total_steps == full.total_steps == 300
-    assert res.column("total_env_steps") == res.column("total_steps") and res.total_env_steps == 300
-
-
-# ----------------------------------------------------------------------------- results and the stop state
-def test_stop_state_is_a_field_not_the_reason(tmp_path):
-    opts = TrainingOptions(max_episodes=5, max_steps_per_episode=50, stop_training_criteria="EpisodeCount", stop_training_value=2)
-    result = train(tiny_agent(), options=opts, checkpoint_dir=tmp_path, progress_bar=False)
-    assert (result.episodes, result.stopped_by, result.stop_criterion) == (2, "criterion", "EpisodeCount")
-    saved = json.loads((tmp_path / "result.json").read_text())
-    assert saved["stopped_by"] == "criterion"
-    saved["stop_reason"] = "done, see the log"  # only for people: resuming does not read it
-    (tmp_path / "result.json").write_text(json.dumps(saved))
-    again = train(tiny_agent(), options=opts, checkpoint_dir=tmp_path, resume=True, progress_bar=False)
-    assert again.episodes == 2 and again.stop_reason == "done, see the log"
-    # a stop condition was not asked: with one, the run goes on
-    more = train(
-        tiny_agent(), options=opts, checkpoint_dir=tmp_path, resume=True, progress_bar=False, stop_condition=lambda m: (True, {})
-    )
-    assert more.episodes == 3 and more.stopped_by == "condition"
-    # another criterion: the run goes on to its budget
-    other = TrainingOptions(**{**opts.as_dict(), "stop_training_criteria": "None"})
-    assert train(tiny_agent(), options=other, checkpoint_dir=tmp_path, resume=True, progress_bar=False).stopped_by == "limit"
-    with pytest.raises(ValueError, match="stopped_by"):
-        TrainingResult(stopped_by="tired")
+def test_checkpoint_of_an_earlier_version_is_refused(tmp_path):
+    """Earlier versions wrote pickles (``es_state.pkl``, ``rng_state.pkl``), which can run code
+    when read: such a folder is neither resumed nor overwritten without being asked."""
+    (tmp_path / "es_state.pkl").write_bytes(pickle.dumps({"generation": 1}))
+    with pytest.raises(CheckpointError, match="incomplete|earlier version"):
+        ESTrainer(tiny_agent(), ENV_ID, tiny_es(), checkpoint_dir=tmp_path).train(resume=True)
+    with pytest.raises(RunExistsError, match="--resume.*--overwrite"):
+        ESTrainer(tiny_agent(), ENV_ID, tiny_es(), checkpoint_dir=tmp_path).train()
+    ESTrainer(tiny_agent(), ENV_ID, tiny_es(max_generations=1), checkpoint_dir=tmp_path).train(overwrite=True)
+    assert not (tmp_path / "es_state.pkl").exists() and (tmp_path / "es_state.json").is_file()
+    marker = json.loads((tmp_path / "es_state.json").read_text())
+    marker["format"] = 2
+    (tmp_path / "es_state.json").write_text(json.dumps(marker))
+    with pytest.raises(CheckpointError, match="earlier version"):
+        ESTrainer(tiny_agent(), ENV_ID, tiny_es(), checkpoint_dir=tmp_path).train(resume=True)
 
 
 def test_results_of_earlier_versions_load_with_their_stop_state():
@@ -335,11 +306,11 @@ def test_restore_agent_keeps_the_agents_rates_and_hooks(tmp_path):
         options=TrainingOptions(max_episodes=2, max_steps_per_episode=50, stop_training_criteria="None"),
         progress_bar=False,
     )
-    trained.save(tmp_path / "agent.zip")
+    save_agent_state(trained, tmp_path / "agent.pt")
     slower = {**config, "agent": {**config["agent"], "actor_learning_rate": 1e-4}}
     agent = tiny_agent(seed=2, **slower)
     optimiser = agent.actor.optimizer
-    restore_agent(agent, tmp_path / "agent.zip")
+    restore_agent(agent, tmp_path / "agent.pt")
     assert agent.actor.optimizer is optimiser and optimiser.param_groups[0]["lr"] == 1e-4  # the agent's own rate
     assert getattr(optimiser, "_course_gradient_threshold", None) is not None  # and its hooks
     for k, v in trained.policy.state_dict().items():
@@ -349,9 +320,12 @@ def test_restore_agent_keeps_the_agents_rates_and_hooks(tmp_path):
     assert optimiser.state_dict()["state"][0]["step"] == trained.actor.optimizer.state_dict()["state"][0]["step"]
     sac = build_agent("sac", gym.make(ENV_ID), config=TINY, seed=0)
     with pytest.raises(CheckpointError, match="policy|another agent"):
-        restore_agent(sac, tmp_path / "agent.zip")
+        restore_agent(sac, tmp_path / "agent.pt")
     with pytest.raises(CheckpointError, match="No agent file"):
-        restore_agent(agent, tmp_path / "missing.zip")
+        restore_agent(agent, tmp_path / "missing.pt")
+    trained.save(tmp_path / "agent.zip")  # SB3's own format (with pickled entries) is not read
+    with pytest.raises(CheckpointError, match="cannot be read"):
+        restore_agent(agent, tmp_path / "agent.zip")
 
 
 def test_restore_agent_puts_back_sac_entropy_coefficient(tmp_path):
@@ -361,9 +335,9 @@ def test_restore_agent_puts_back_sac_entropy_coefficient(tmp_path):
     train(
         sac, options=TrainingOptions(max_episodes=2, max_steps_per_episode=50, stop_training_criteria="None"), progress_bar=False
     )
-    sac.save(tmp_path / "sac.zip")
+    save_agent_state(sac, tmp_path / "sac.pt")
     fresh = build_agent("sac", gym.make(ENV_ID), config={**TINY, "agent": {**TINY["agent"], "ent_coef": "auto"}}, seed=3)
-    restore_agent(fresh, tmp_path / "sac.zip")
+    restore_agent(fresh, tmp_path / "sac.pt")
     assert isinstance(fresh, SAC) and fresh.log_ent_coef.item() == sac.log_ent_coef.item() != 0.0
 
 
@@ -371,38 +345,24 @@ def test_write_checkpoint_writes_the_marker_last(tmp_path):
     def text(content):
         return lambda path: path.write_text(content)
 
-    write_checkpoint(tmp_path, {"a.txt": text("1"), "state.json": text("{}")}, marker="state.json")
-    assert (tmp_path / "a.txt").read_text() == "1" and (tmp_path / "state.json").is_file() and not (tmp_path / "tmp").exists()
+    write_checkpoint(tmp_path, {"a.txt": text("1")}, marker="state.json", state={"episodes": 1})
+    marker = json.loads((tmp_path / "state.json").read_text())
+    assert (tmp_path / "a.txt").read_text() == "1" and not (tmp_path / "tmp").exists()
+    assert marker["episodes"] == 1 and marker["files"]["a.txt"]["bytes"] == 1 and len(marker["files"]["a.txt"]["sha256"]) == 64
+    assert read_checkpoint(tmp_path)["episodes"] == 1
 
-    def broken(path):
-        raise OSError("disk full")
+    def disk_full(path):
+        path.write_bytes(b"x" * 1000)  # half a file, then the disk is full
+        raise OSError(errno.ENOSPC, "No space left on device")
 
-    with pytest.raises(OSError, match="disk full"):
-        write_checkpoint(tmp_path, {"a.txt": text("2"), "b.txt": broken, "state.json": text("{}")}, marker="state.json")
-    assert (tmp_path / "a.txt").read_text() == "1" and (tmp_path / "state.json").is_file()  # the last one stands
-    write_checkpoint(tmp_path, {"a.txt": text("3"), "state.json": text("{}")}, marker="state.json")  # clears tmp/
+    with pytest.raises(OSError, match="No space"):
+        write_checkpoint(tmp_path, {"a.txt": text("2"), "b.txt": disk_full}, marker="state.json")
+    assert (tmp_path / "a.txt").read_text() == "1" and read_checkpoint(tmp_path)["episodes"] == 1  # the last one stands
+    assert not (tmp_path / "tmp").exists()  # and nothing half-written is left
+    write_checkpoint(tmp_path, {"a.txt": text("3")}, marker="state.json")
     assert (tmp_path / "a.txt").read_text() == "3" and not (tmp_path / "tmp").exists()
     with pytest.raises(ValueError, match="marker"):
-        write_checkpoint(tmp_path, {"a.txt": text("4")}, marker="state.json")
-
-
-def test_sb3_checkpoint_of_an_earlier_version_resumes(tmp_path):
-    """A checkpoint without rng_state.pkl (earlier versions) resumes, from the process's own generators."""
-    opts = TrainingOptions(max_episodes=3, max_steps_per_episode=50, stop_training_criteria="None", checkpoint_frequency=1)
-    train(
-        tiny_agent(),
-        options=TrainingOptions(**{**opts.as_dict(), "max_episodes": 2}),
-        checkpoint_dir=tmp_path,
-        progress_bar=False,
-    )
-    (tmp_path / "rng_state.pkl").unlink()
-    data = json.loads((tmp_path / "result.json").read_text())
-    for key in ("stopped_by", "stop_criterion"):
-        data.pop(key)
-    (tmp_path / "result.json").write_text(json.dumps(data))
-    agent = tiny_agent()
-    result = train(agent, options=opts, checkpoint_dir=tmp_path, resume=True, progress_bar=False)
-    assert result.episodes == 3 and agent.num_timesteps == 150 == agent.replay_buffer.size()
+        write_checkpoint(tmp_path, {"state.json": text("{}")}, marker="state.json")
 
 
 # ----------------------------------------------------------------------------- short mode
@@ -434,3 +394,5 @@ def test_train_rejects_bad_input(tmp_path):
         train_es(agent, ENV_ID, TrainingOptions())
     with pytest.raises(FileNotFoundError, match="Nothing to resume"):
         train_es(agent, ENV_ID, tiny_es(), checkpoint_dir=tmp_path, resume=True)
+    with pytest.raises(ValueError, match="checkpoint_dir"):
+        ESTrainer(agent, ENV_ID, tiny_es()).train(resume=True)

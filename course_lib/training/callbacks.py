@@ -10,16 +10,25 @@ off-policy agent; :class:`~course_lib.training.es_rl.GenerationMonitor` counts g
 
 from __future__ import annotations
 
-import json
 import math
 import pathlib
-import pickle
+import sys
 import time
+import warnings
 
 import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 
-from .checkpoints import CHECKPOINT_FILES, rng_state, write_checkpoint
+from .checkpoints import (
+    CHECKPOINT_FILES,
+    CheckpointWarning,
+    is_disk_full,
+    rng_state,
+    save_agent_state,
+    save_replay_buffer,
+    save_tree,
+    write_checkpoint,
+)
 from .options import CommonOptions, Evaluator, TrainingOptions, integer
 from .results import CONDITION_HOLDS, RunResult, TrainingResult
 
@@ -79,6 +88,7 @@ class RunMonitor(BaseCallback):
         self._bar = None
         self._checkpoint_due = False
         self._last_checkpoint = -math.inf  # perf_counter() of the last checkpoint written
+        self._write_failed = False  # a checkpoint could not be written (said once)
         self._t0 = time.perf_counter()
         self._wall0 = result.wall_time_s
 
@@ -91,6 +101,11 @@ class RunMonitor(BaseCallback):
         return True
 
     def checkpoint_files(self) -> dict:
+        """File name -> function that writes that file of a checkpoint (the marker aside)."""
+        raise NotImplementedError
+
+    def checkpoint_state(self) -> dict:
+        """What the checkpoint's marker records of the loop (counters, seed, options)."""
         raise NotImplementedError
 
     def ask_stop_condition(self) -> bool:
@@ -171,13 +186,31 @@ class RunMonitor(BaseCallback):
                 self._checkpoint_due = True
         return not finished
 
-    def save_checkpoint(self) -> pathlib.Path:
-        """Write a checkpoint now (see :func:`~course_lib.training.checkpoints.write_checkpoint`)."""
+    def save_checkpoint(self) -> pathlib.Path | None:
+        """Write a checkpoint now (see :func:`~course_lib.training.checkpoints.write_checkpoint`).
+
+        Where it cannot be written (a full disk, say), training goes on with a
+        :class:`~course_lib.training.checkpoints.CheckpointWarning` (once a run), the previous
+        checkpoint is kept and nothing half-written is left; returns ``None`` then.
+        """
         if self.checkpoint_dir is None:
             raise ValueError("No checkpoint_dir was given.")
         self._last_checkpoint = time.perf_counter()
         self.result.wall_time_s = self.wall_time()
-        return write_checkpoint(self.checkpoint_dir, self.checkpoint_files(), self.marker)
+        try:
+            return write_checkpoint(self.checkpoint_dir, self.checkpoint_files(), self.marker, self.checkpoint_state())
+        except OSError as exc:
+            if not self._write_failed:
+                self._write_failed = True
+                why = "the disk is full" if is_disk_full(exc) else (exc.strerror or str(exc))
+                message = (
+                    f"Could not write a checkpoint to {self.checkpoint_dir} ({why}); training goes on, and the "
+                    f"last checkpoint there is kept."
+                )
+                warnings.warn(message, CheckpointWarning, stacklevel=2)
+                if self._bar is not None:
+                    print(message, file=sys.stderr)
+            return None
 
 
 class TrainingMonitor(RunMonitor):
@@ -319,21 +352,25 @@ class TrainingMonitor(RunMonitor):
 
         def buffer(path):
             if getattr(model, "replay_buffer", None) is not None:
-                model.save_replay_buffer(path)
-
-        def state(path):
-            record = {"num_timesteps": int(model.num_timesteps), "episodes": result.episodes, "options": self.options.as_dict()}
-            path.write_text(json.dumps(record, indent=1))
+                save_replay_buffer(model.replay_buffer, path)
 
         values = model.logger.name_to_value
         extra = {"episode_start": start, "logged_losses": {k: float(values[k]) for k in LOSS_KEYS if k in values}}
         names = CHECKPOINT_FILES
         return {
-            names["agent"]: model.save,
+            names["agent"]: lambda path: save_agent_state(model, path),
             names["buffer"]: buffer,
             names["result"]: result.save,
-            names["rng"]: lambda path: path.write_bytes(pickle.dumps({"rng": rng_state(model), **extra})),
-            names["state"]: state,
+            names["rng"]: lambda path: save_tree(path, {"rng": rng_state(model), **extra}),
+        }
+
+    def checkpoint_state(self) -> dict:
+        model = self.model
+        return {
+            "num_timesteps": int(model.num_timesteps),
+            "episodes": self.result.episodes,
+            "seed": model.seed,
+            "options": self.options.as_dict(),
         }
 
 

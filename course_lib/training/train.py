@@ -3,10 +3,8 @@
 from __future__ import annotations
 
 import dataclasses
-import json
 import os
 import pathlib
-import pickle
 
 import gymnasium as gym
 from gymnasium.wrappers import TimeLimit
@@ -18,6 +16,8 @@ from .checkpoints import (
     CheckpointError,
     ReplayableReset,
     checkpoint_exists,
+    load_tree,
+    prepare_run_dir,
     restore_agent,
     set_rng_state,
     unreadable,
@@ -71,25 +71,24 @@ def _make_eval_env(env: gym.Env) -> gym.Env:
 
 
 def _restore_checkpoint(agent, checkpoint_dir: pathlib.Path) -> tuple[TrainingResult, dict]:
-    """Restore ``agent`` in place from a checkpoint (networks, optimiser states, counters,
-    replay buffer, random generators and how the next episode begins); return the history and
-    the losses the monitor is to read first."""
+    """Restore ``agent`` in place from a checkpoint checked by :func:`prepare_run_dir`
+    (networks, optimiser states, counters, replay buffer, random generators and how the next
+    episode begins); return the history and the losses the monitor is to read first."""
     files = {k: checkpoint_dir / v for k, v in CHECKPOINT_FILES.items()}
     try:
-        json.loads(files["state"].read_text())
         result = TrainingResult.load(files["result"])
-        extra = pickle.loads(files["rng"].read_bytes()) if files["rng"].is_file() else None
-    except (OSError, ValueError, pickle.UnpicklingError, EOFError) as exc:
+        extra = load_tree(files["rng"])
+    except (OSError, ValueError, KeyError, TypeError) as exc:
         raise unreadable(checkpoint_dir, exc) from exc
-    restore_agent(
-        agent, files["agent"], files["buffer"] if files["buffer"].exists() and hasattr(agent, "load_replay_buffer") else None
-    )
-    if extra is not None:  # checkpoints of earlier versions kept neither: the run goes on from the process's own
-        set_rng_state(agent, extra["rng"])
-        env = agent.get_env()
-        if extra.get("episode_start") is not None and env.has_attr("replay_start"):
-            env.env_method("replay_start", extra["episode_start"])
-    return result, (extra or {}).get("logged_losses", {})
+    has_buffer = getattr(agent, "replay_buffer", None) is not None
+    if has_buffer and not files["buffer"].is_file():
+        raise CheckpointError(f"The checkpoint in {checkpoint_dir} has no replay buffer. Train afresh with --overwrite.")
+    restore_agent(agent, files["agent"], files["buffer"] if has_buffer else None)
+    set_rng_state(agent, extra["rng"])
+    env = agent.get_env()
+    if extra.get("episode_start") is not None and env.has_attr("replay_start"):
+        env.env_method("replay_start", extra["episode_start"])
+    return result, extra.get("logged_losses", {})
 
 
 def train(
@@ -101,6 +100,7 @@ def train(
     eval_env: gym.Env | None = None,
     checkpoint_dir=None,
     resume: bool = False,
+    overwrite: bool = False,
     progress_bar: bool = True,
     callbacks=(),
     stop_condition=None,
@@ -128,7 +128,12 @@ def train(
         options (checkpoints are written between two episodes, after the agent's update). A run
         that had *finished* and is resumed with a larger budget goes on from where it stopped:
         a run given that budget from the start would have made one more update after the last
-        step of the first part, so its numbers differ from there on.
+        step of the first part, so its numbers differ from there on. A checkpoint with a file
+        missing or changed is refused (:class:`CheckpointError`).
+    overwrite : bool
+        A new run (``resume=False``) refuses a ``checkpoint_dir`` that holds a run
+        (:class:`~course_lib.training.checkpoints.RunExistsError`); ``overwrite=True`` deletes
+        that run's files first. The folder is checked for writing before training starts.
     progress_bar : bool
         Show a progress bar over episodes.
     callbacks : sequence of SB3 callbacks
@@ -158,6 +163,8 @@ def train(
         raise TypeError(f"evaluator must be an Evaluator or None, got {type(evaluator).__name__}.")
     if resume and not checkpoint_dir:
         raise ValueError("resume=True needs the checkpoint_dir to resume from.")
+    if checkpoint_dir:
+        prepare_run_dir(checkpoint_dir, CHECKPOINT_FILES["state"], resume, overwrite)
     if env is not None:
         agent.set_env(env)
     base = _base_env(agent)
@@ -184,8 +191,6 @@ def train(
             agent.get_env().seed(agent.seed)  # as SB3 seeds the env an agent is built on
     result, logged_losses = TrainingResult(window=options.score_averaging_window_length), {}
     if resume:
-        if not checkpoint_exists(checkpoint_dir):
-            raise FileNotFoundError(f"Nothing to resume: no checkpoint in {checkpoint_dir}. Train without --resume first.")
         result, logged_losses = _restore_checkpoint(agent, checkpoint_dir)
     remaining = max_episodes - result.episodes
     if remaining <= 0 or result.stopped_on_criterion(options.stop_training_criteria, stop_condition is not None):

@@ -11,16 +11,25 @@ from __future__ import annotations
 import dataclasses
 import math
 import pathlib
-import pickle
 from collections.abc import Callable
 
 import gymnasium as gym
 import numpy as np
-import torch as th
 from stable_baselines3 import TD3
 
 from ..callbacks import RunMonitor
-from ..checkpoints import checkpoint_exists, restore_agent, rng_state, set_rng_state, unreadable, write_checkpoint
+from ..checkpoints import (
+    load_tree,
+    prepare_run_dir,
+    restore_agent,
+    rng_state,
+    save_agent_state,
+    save_replay_buffer,
+    save_tree,
+    set_rng_state,
+    unreadable,
+    write_checkpoint,
+)
 from ..parallel import make_env_fn
 from ..train import SHORT_MODE_STEPS, resolve_short
 from .algorithm import SearchState, as_es_td3, step_budget
@@ -30,9 +39,14 @@ from .result import ESResult
 
 __all__ = ["ES_CHECKPOINT_FILES", "ESTrainer", "GenerationMonitor", "effective_options", "train_es"]
 
-#: Files of an ES checkpoint directory (``es_state.pkl`` is written last and marks completion).
-ES_CHECKPOINT_FILES = {"agent": "agent.zip", "buffer": "replay_buffer.pkl", "result": "es_result.json", "state": "es_state.pkl"}
-_FORMAT = 2  # es_state.pkl: 2 holds {"search", "rng", ...}; earlier versions' files have no "format"
+#: Files of an ES checkpoint directory (``es_state.json`` is written last and marks completion).
+ES_CHECKPOINT_FILES = {
+    "agent": "agent.pt",
+    "buffer": "replay_buffer.npz",
+    "result": "es_result.json",
+    "search": "es_search.npz",
+    "state": "es_state.json",
+}
 
 
 def effective_options(options: ESTrainingOptions, short: bool) -> ESTrainingOptions:
@@ -46,26 +60,25 @@ def effective_options(options: ESTrainingOptions, short: bool) -> ESTrainingOpti
     return dataclasses.replace(o, max_generations=gens, max_steps_per_episode=min(o.max_steps_per_episode, per_episode))
 
 
-def es_checkpoint_files(agent, search: SearchState, result: ESResult, options: ESTrainingOptions) -> dict:
-    """What an ES checkpoint holds: the agent (with the TD3 actor), the replay buffer, the
-    history, and the search with the random generators and counters (``es_state.pkl``)."""
+def es_checkpoint_files(agent, search: SearchState, result: ESResult) -> dict:
+    """What an ES checkpoint holds beside its marker: the agent (with the TD3 actor), the replay
+    buffer, the history, and the search with the random generators (``es_search.npz``)."""
     names = ES_CHECKPOINT_FILES
-
-    def state(path):
-        record = {
-            "format": _FORMAT,
-            "search": search.state_dict(),
-            "rng": rng_state(agent),
-            "num_timesteps": int(agent.num_timesteps),
-            "options": options.as_dict(),
-        }
-        path.write_bytes(pickle.dumps(record))
-
     return {
-        names["agent"]: agent.save,
-        names["buffer"]: agent.save_replay_buffer,
+        names["agent"]: lambda path: save_agent_state(agent, path),
+        names["buffer"]: lambda path: save_replay_buffer(agent.replay_buffer, path),
         names["result"]: result.save,
-        names["state"]: state,
+        names["search"]: lambda path: save_tree(path, {"search": search.state_dict(), "rng": rng_state(agent)}),
+    }
+
+
+def es_checkpoint_state(agent, search: SearchState, options: ESTrainingOptions) -> dict:
+    """What the marker ``es_state.json`` records: counters, the search's seed and the options."""
+    return {
+        "num_timesteps": int(agent.num_timesteps),
+        "generation": int(search.generation),
+        "seed": int(search.base_seed),
+        "options": options.as_dict(),
     }
 
 
@@ -146,7 +159,10 @@ class GenerationMonitor(RunMonitor):
         )
 
     def checkpoint_files(self) -> dict:
-        return es_checkpoint_files(self.model, self.model.search, self.result, self.saved_options)
+        return es_checkpoint_files(self.model, self.model.search, self.result)
+
+    def checkpoint_state(self) -> dict:
+        return es_checkpoint_state(self.model, self.model.search, self.saved_options)
 
 
 class ESTrainer:
@@ -301,14 +317,20 @@ class ESTrainer:
         return episode_seeds(self.base_seed, generation, n, episodes)
 
     # ------------------------------------------------------------------ training
-    def train(self, resume: bool = False) -> ESResult:
+    def train(self, resume: bool = False, overwrite: bool = False) -> ESResult:
         """Run generations until the stop criterion or ``max_generations``; return the history.
 
         ``resume=True`` continues from the checkpoint in ``checkpoint_dir`` (distribution, RNG
         states, agent, replay buffer, history) up to ``max_generations``, exactly as the
-        uninterrupted run would have.
+        uninterrupted run would have; a checkpoint with a file missing or changed is refused (:class:`~course_lib.training.checkpoints.CheckpointError`). A new run
+        refuses a ``checkpoint_dir`` that holds a run unless ``overwrite=True``, which deletes
+        that run's files; the folder is checked for writing before training starts.
         """
         opts = self.effective_options()
+        if self.checkpoint_dir is not None:
+            prepare_run_dir(self.checkpoint_dir, ES_CHECKPOINT_FILES["state"], resume, overwrite)
+        elif resume:
+            raise ValueError("resume=True needs the checkpoint_dir to resume from.")
         if resume:
             self._load_checkpoint(opts)
             self.result.window = opts.score_averaging_window_length
@@ -340,28 +362,24 @@ class ESTrainer:
         and history."""
         if self.checkpoint_dir is None:
             raise ValueError("No checkpoint_dir was given.")
-        files = es_checkpoint_files(self.agent, self._started(), self.result, self.options)
-        return write_checkpoint(self.checkpoint_dir, files, ES_CHECKPOINT_FILES["state"])
+        search = self._started()
+        files = es_checkpoint_files(self.agent, search, self.result)
+        state = es_checkpoint_state(self.agent, search, self.options)
+        return write_checkpoint(self.checkpoint_dir, files, ES_CHECKPOINT_FILES["state"], state)
 
     def _load_checkpoint(self, opts: ESTrainingOptions) -> None:
+        """Restore from the checkpoint that :meth:`train` checked (:func:`prepare_run_dir`)."""
         d = self.checkpoint_dir
-        if not checkpoint_exists(d, ES_CHECKPOINT_FILES["state"]):
-            raise FileNotFoundError(f"Nothing to resume: no evolution-strategy checkpoint in {d}.")
         files = {k: d / v for k, v in ES_CHECKPOINT_FILES.items()}
         try:
-            state = pickle.loads(files["state"].read_bytes())
+            saved = load_tree(files["search"])
             result = ESResult.load(files["result"])
-        except (OSError, ValueError, pickle.UnpicklingError, EOFError) as exc:
+        except (OSError, ValueError, KeyError, TypeError) as exc:
             raise unreadable(d, exc) from exc
         restore_agent(self.agent, files["agent"], files["buffer"])
         try:
-            if state.get("format") == _FORMAT:
-                self.search = SearchState.from_state_dict(state["search"], self.agent, opts)
-                set_rng_state(self.agent, state["rng"])
-            else:  # a checkpoint of an earlier version: the search at the top, two global generators
-                self.search = SearchState.from_state_dict(state, self.agent, opts)
-                np.random.set_state(state["numpy_global"])
-                th.set_rng_state(state["torch_global"])
+            self.search = SearchState.from_state_dict(saved["search"], self.agent, opts)
+            set_rng_state(self.agent, saved["rng"])
         except (KeyError, ValueError, TypeError) as exc:
             raise unreadable(d, exc) from exc
         self.rl_actor_parameters = None
@@ -376,6 +394,7 @@ def train_es(
     env_kwargs: dict | None = None,
     checkpoint_dir=None,
     resume: bool = False,
+    overwrite: bool = False,
     stop_condition=None,
     short: bool | None = None,
     callbacks=(),
@@ -400,4 +419,4 @@ def train_es(
         short=short,
         callbacks=callbacks,
     )
-    return trainer.train(resume=resume)
+    return trainer.train(resume=resume, overwrite=overwrite)
