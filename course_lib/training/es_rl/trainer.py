@@ -322,9 +322,10 @@ class ESTrainer:
 
         ``resume=True`` continues from the checkpoint in ``checkpoint_dir`` (distribution, RNG
         states, agent, replay buffer, history) up to ``max_generations``, exactly as the
-        uninterrupted run would have; a checkpoint with a file missing or changed is refused (:class:`~course_lib.training.checkpoints.CheckpointError`). A new run
-        refuses a ``checkpoint_dir`` that holds a run unless ``overwrite=True``, which deletes
-        that run's files; the folder is checked for writing before training starts.
+        uninterrupted run would have; a checkpoint with a file missing or changed is refused
+        (:class:`~course_lib.training.checkpoints.CheckpointError`). A new run refuses a
+        ``checkpoint_dir`` that holds a run unless ``overwrite=True``, which deletes that run's
+        files; the folder is checked for writing before training starts.
         """
         opts = self.effective_options()
         if self.checkpoint_dir is not None:
