@@ -7,6 +7,7 @@ import pytest
 import course_lib  # noqa: F401
 from course_lib.envs.kinova_ball_balance import KinovaBallBalanceEnv, hollow_sphere_inertia
 from course_lib.lessons.ball_balance import drop_test
+from course_lib.rendering import RenderingUnavailableError
 
 ENV_ID = "course_lib/KinovaBallBalance-v0"
 CENTRE = {"ball_position": (0.0, 0.0)}
@@ -144,7 +145,7 @@ def test_headless_rgb_render():
     e.reset(seed=0)
     try:
         frame = e.render()
-    except Exception as exc:  # pragma: no cover - depends on the machine's OpenGL
-        pytest.skip(f"no headless OpenGL here ({exc}); set MUJOCO_GL=egl and install libegl1")
+    except RenderingUnavailableError as exc:  # pragma: no cover - depends on the machine's OpenGL
+        pytest.skip(str(exc))
     assert frame.shape == (120, 160, 3) and frame.dtype == np.uint8 and frame.std() > 5
     e.close()

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from course_lib.envs.biped import JOINTS, LEGS, TERMINATION_RULES, BipedWalkEnv, leg_angles, stand_pd_action
+from course_lib.rendering import RenderingUnavailableError
 
 MODEL = Path(__file__).resolve().parents[1] / "models" / "biped" / "biped.xml"
 L, HIP_HEIGHT, FOOT_THICKNESS, HIP_BELOW_TORSO = 0.1, 0.18, 0.01, 0.02
@@ -370,7 +371,7 @@ def test_headless_rgb_render():
     e.reset(seed=0)
     try:
         frame = e.render()
-    except Exception as exc:  # pragma: no cover - depends on the machine's OpenGL
-        pytest.skip(f"no headless OpenGL here ({exc}); set MUJOCO_GL=egl and install libegl1")
+    except RenderingUnavailableError as exc:  # pragma: no cover - depends on the machine's OpenGL
+        pytest.skip(str(exc))
     assert frame.shape == (120, 160, 3) and frame.dtype == np.uint8 and frame.std() > 5
     e.close()

@@ -104,7 +104,8 @@ class BipedWalkEnv(LeggedRobotEnv):
 
     **Action** (``Box(6,)`` in ``[-1, 1]``): normalised joint torques in ``JOINTS`` order (left
     ankle, left knee, left hip, right ankle, ...), times ``TORQUE_LIMIT = 3`` N m. Actions
-    outside ``[-1, 1]``, of the wrong shape or not finite raise ``ValueError``.
+    outside ``[-1, 1]``, of the wrong shape, not real (complex, say) or not finite raise
+    ``ValueError``.
 
     **Reward** ``r = v_x - 3 y^2 - 50 z_hat^2 + 25 Ts/Tf - 0.02 sum_i u_i(t-1)^2``; each term
     is in ``info`` with its sign, and the terms sum to the reward:
@@ -149,8 +150,9 @@ class BipedWalkEnv(LeggedRobotEnv):
     episode from random resets, the torso 2 mm low, with a return of about 23
     (``models/biped/README.md`` has the measurements).
 
-    **Arguments**: ``render_mode="rgb_array"`` (headless rendering needs ``MUJOCO_GL=egl`` on
-    machines without a display), ``width``, ``height``, ``camera`` (default: the model's
+    **Arguments** (checked at construction, see :class:`~course_lib.envs.legged.LeggedRobotEnv`):
+    ``render_mode="rgb_array"`` (offscreen rendering with the OpenGL backend ``import course_lib``
+    chose for this computer, see :mod:`course_lib.rendering`), ``width``, ``height``, ``camera`` (default: the model's
     ``track`` camera, which follows the torso from the side), ``stance_feedforward`` (default
     off, as the original: when on, the constant torques that hold the standing pose,
     ``standing_torques()``, are added to the agent's, as the quadruped does; with zero action

@@ -8,6 +8,7 @@ import mujoco
 import numpy as np
 from gymnasium import spaces
 
+from ._checks import bool_keyword, real_keyword, real_pair_keyword
 from .mujoco_base import MujocoLessonEnv, index_of, rpy_from_matrix
 
 __all__ = ["KinovaBallBalanceEnv", "BallParameters", "hollow_sphere_inertia"]
@@ -66,7 +67,7 @@ class KinovaBallBalanceEnv(MujocoLessonEnv):
 
     **Action** (``Box(2,)`` in ``[-1, 1]``): normalised torques of joints 6 and 7, scaled by
     ``TORQUE_LIMIT`` (N m) on top of the gravity compensation. Actions outside ``[-1, 1]``,
-    of the wrong shape or not finite raise ``ValueError``.
+    of the wrong shape, not real (complex, say) or not finite raise ``ValueError``.
 
     **Reward** ``R = R_ball - R_plate - R_control``:
 
@@ -94,9 +95,14 @@ class KinovaBallBalanceEnv(MujocoLessonEnv):
     given, uniformly between ``ball_radius_range`` / ``ball_mass_range`` times them (factors,
     e.g. ``(0.5, 2.0)`` for half to twice the mass).
 
-    **Arguments**: ``ball_radius`` (m), ``ball_mass`` (kg), ``randomize_ball``,
-    ``ball_randomization``, ``ball_mass_range``, ``ball_radius_range``, ``render_mode="rgb_array"`` (headless rendering needs
-    ``MUJOCO_GL=egl`` on machines without a display).
+    **Arguments**, checked at construction (a ``TypeError`` or ``ValueError`` of one line that
+    names the keyword and what it accepts): ``ball_radius`` (m, a finite real number in
+    ``[0.005, 0.06]``), ``ball_mass`` (kg, in ``[0.0005, 0.5]``), ``randomize_ball`` (``True`` or
+    ``False``), ``ball_randomization`` (in ``[0, 1)``), ``ball_mass_range`` and
+    ``ball_radius_range`` (``None`` or two finite factors ``0 < low <= high``),
+    ``render_mode="rgb_array"`` (offscreen rendering with the OpenGL backend ``import
+    course_lib`` chose for this computer, see :mod:`course_lib.rendering`), ``width`` and
+    ``height`` (pixels).
     """
 
     MODEL_FILE = "kinova_gen3/ball_balance.xml"
@@ -125,20 +131,20 @@ class KinovaBallBalanceEnv(MujocoLessonEnv):
         width: int = 640,
         height: int = 480,
     ):
-        super().__init__(render_mode=render_mode, width=width, height=height)
-        if not (0.005 <= ball_radius <= 0.06):
-            raise ValueError(f"ball_radius must be in [0.005, 0.06] m, got {ball_radius}.")
-        if not (0.0005 <= ball_mass <= 0.5):
-            raise ValueError(f"ball_mass must be in [0.0005, 0.5] kg, got {ball_mass}.")
-        if not (0 <= ball_randomization < 1):
-            raise ValueError("ball_randomization is a relative range in [0, 1).")
-        s = float(ball_randomization)
+        name = type(self).__name__
+        ball_radius = real_keyword(name, "ball_radius", ball_radius, 0.005, 0.06, unit="m")
+        ball_mass = real_keyword(name, "ball_mass", ball_mass, 0.0005, 0.5, unit="kg")
+        randomize_ball = bool_keyword(name, "randomize_ball", randomize_ball)
+        s = real_keyword(name, "ball_randomization", ball_randomization, 0, 1, high_open=True, note="a relative range")
         ranges = {}
         for label, given in (("ball_mass_range", ball_mass_range), ("ball_radius_range", ball_radius_range)):
-            low, high = (1.0 - s, 1.0 + s) if given is None else (float(given[0]), float(given[1]))
-            if not (0.0 < low <= high and np.isfinite(high)):
-                raise ValueError(f"{label} must be (low, high) factors of the nominal value with 0 < low <= high; got {given!r}.")
-            ranges[label] = (low, high)
+            if given is None:
+                ranges[label] = (1.0 - s, 1.0 + s)
+            else:
+                ranges[label] = real_pair_keyword(
+                    name, label, given, 0, low_open=True, note="factors of the nominal value, or None"
+                )
+        super().__init__(render_mode=render_mode, width=width, height=height)
         m, obj = self.model, mujoco.mjtObj
         self._plate = self._id(obj.mjOBJ_BODY, PLATE_BODY)
         self._site = self._id(obj.mjOBJ_SITE, PLATE_SITE)
@@ -154,8 +160,8 @@ class KinovaBallBalanceEnv(MujocoLessonEnv):
         self._arm_qvel = np.array([m.jnt_dofadr[j] for j in joints])
         self._actuators = np.array([self._id(obj.mjOBJ_ACTUATOR, a) for a in (WRIST_ACTUATOR, HAND_ACTUATOR)])
         self.plate_half_size = float(m.geom_size[np.nonzero(m.geom_bodyid == self._plate)[0][0]][0])
-        self.nominal_radius, self.nominal_mass = float(ball_radius), float(ball_mass)
-        self.randomize_ball, self.ball_randomization = bool(randomize_ball), float(ball_randomization)
+        self.nominal_radius, self.nominal_mass = ball_radius, ball_mass
+        self.randomize_ball, self.ball_randomization = randomize_ball, s
         self.ball_mass_range, self.ball_radius_range = ranges["ball_mass_range"], ranges["ball_radius_range"]
         self._ball_dofs = slice(self._ball_qvel, self._ball_qvel + 6)
         b = self._ball

@@ -7,6 +7,7 @@ import mujoco
 import numpy as np
 from gymnasium import spaces
 
+from ._checks import bool_keyword, real_keyword
 from .mujoco_base import MujocoLessonEnv, _rpy, index_of
 
 __all__ = ["ADDED_REWARD_TERMS", "LeggedRobotEnv", "stand_pd_action"]
@@ -73,6 +74,13 @@ class LeggedRobotEnv(MujocoLessonEnv):
     ``termination_reason`` (the first rule of ``TERMINATION_RULES`` that holds, or ``None``),
     ``torso_position``, ``torso_orientation_rpy`` and ``time``.
 
+    The keywords (checked at construction, each with one line that names it and what it
+    accepts, :mod:`course_lib.envs._checks`): those of :class:`MujocoLessonEnv`;
+    ``stance_feedforward``, ``True`` or ``False`` (a ``bool`` or ``np.bool_``; ``None``: the
+    robot's ``STANCE_FEEDFORWARD``); ``fall_penalty``, ``roll_weight`` and ``extra_alive_bonus``,
+    finite real numbers >= 0 (``None``: the robot's ``FALL_PENALTY``, ``ROLL_WEIGHT``,
+    ``EXTRA_ALIVE_BONUS``).
+
     The reset: the ``STAND_KEY`` keyframe, the joints at the drawn angles and velocities, the
     torso level, at rest but for the drawn horizontal velocity, above the origin at the height at
     which the lowest foot touches the floor.
@@ -112,14 +120,16 @@ class LeggedRobotEnv(MujocoLessonEnv):
         extra_alive_bonus: float | None = None,
     ):
         # None: the robot's own default (its class's STANCE_FEEDFORWARD, FALL_PENALTY, ...)
+        name = type(self).__name__
         if stance_feedforward is None:
             stance_feedforward = self.STANCE_FEEDFORWARD
+        stance_feedforward = bool_keyword(name, "stance_feedforward", stance_feedforward)
         fall_penalty = self.FALL_PENALTY if fall_penalty is None else fall_penalty
         roll_weight = self.ROLL_WEIGHT if roll_weight is None else roll_weight
         extra_alive_bonus = self.EXTRA_ALIVE_BONUS if extra_alive_bonus is None else extra_alive_bonus
+        self._set_added_reward(fall_penalty, roll_weight, extra_alive_bonus)  # checked before the model is loaded
         super().__init__(render_mode=render_mode, width=width, height=height, camera=camera)
-        self.stance_feedforward = bool(stance_feedforward)
-        self._set_added_reward(fall_penalty, roll_weight, extra_alive_bonus)
+        self.stance_feedforward = stance_feedforward
         m, d = self.model, self.data
         self._torso = self._id(_BODY, self.TORSO_BODY)
         root = self._id(_JOINT, self.ROOT_JOINT)
@@ -163,14 +173,14 @@ class LeggedRobotEnv(MujocoLessonEnv):
 
     # ------------------------------------------------------------------ the course's reward terms
     def _set_added_reward(self, fall_penalty: float, roll_weight: float, extra_alive_bonus: float) -> None:
+        """Set the course's three reward weights, each a finite real number >= 0 (``TypeError`` or
+        ``ValueError`` naming the keyword otherwise)."""
         for name, value in (
             ("fall_penalty", fall_penalty),
             ("roll_weight", roll_weight),
             ("extra_alive_bonus", extra_alive_bonus),
         ):
-            value = float(value)
-            if not np.isfinite(value) or value < 0.0:
-                raise ValueError(f"{name} must be a finite number >= 0 (0 leaves the original's reward); got {value!r}.")
+            value = real_keyword(type(self).__name__, name, value, 0, note="0 leaves the original's reward")
             setattr(self, name, value)
 
     # ------------------------------------------------------------------ torso and joint readings

@@ -1,5 +1,5 @@
 """What the MuJoCo lessons share: loading a model from ``models/``, an agent step made of
-several physics steps, action and stability checks, name lookups and headless rendering."""
+several physics steps, action, keyword and stability checks, name lookups and offscreen rendering."""
 
 from __future__ import annotations
 
@@ -10,7 +10,8 @@ import gymnasium as gym
 import mujoco
 import numpy as np
 
-from ._checks import ActionChecker
+from ..rendering import make_renderer
+from ._checks import ActionChecker, int_keyword
 
 __all__ = ["MODELS_DIR", "model_path", "rpy_from_matrix", "MujocoLessonEnv"]
 
@@ -54,14 +55,20 @@ class MujocoLessonEnv(gym.Env):
     with these pieces:
 
     * ``_edit_spec(spec)``: change the model before it is compiled (default: nothing);
-    * ``_checked(action)``: the action as a float64 array; ``ValueError`` for a wrong shape, NaN
-      or a value outside the action space;
+    * ``_checked(action)``: the action as a float64 array; ``ValueError`` for a wrong shape, values
+      that are not real numbers (complex, say), NaN or a value outside the action space;
     * ``_simulate()``: one agent step of physics. It calls ``_advance()`` (``frame_skip`` calls
       of ``mj_step``; a subclass that reads something after each physics step overrides it),
       then recomputes the positions, frames and velocities of the new state (``mj_step`` leaves
       them at the state before its last integration) and raises ``RuntimeError`` if the
       simulation became unstable;
     * ``_id(kind, name)``: a model element's id, or a ``ValueError`` that names what is missing.
+
+    The keywords are checked at construction, each with one line that names it and what it accepts:
+    ``render_mode`` (``None`` or ``"rgb_array"``), ``width`` and ``height`` (whole numbers of
+    pixels, at least 1) and ``camera`` (``None``, a camera name of the model, or a camera id,
+    ``-1`` for MuJoCo's free camera). A subclass checks its own with the helpers of
+    :mod:`course_lib.envs._checks` (``real_keyword``, ``bool_keyword``, ...).
 
     Time, in Gymnasium's MuJoCo names: ``dt`` (s per agent step, ``model.opt.timestep *
     frame_skip``), ``frame_skip`` (physics steps per agent step) and ``time`` (s since the reset,
@@ -76,8 +83,12 @@ class MujocoLessonEnv(gym.Env):
     REWARD_TERMS: tuple[str, ...] = ()
 
     def __init__(self, render_mode: str | None = None, width: int = 640, height: int = 480, camera: str | int | None = None):
-        if render_mode not in (None, "rgb_array"):
-            raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}.")
+        name = type(self).__name__
+        if render_mode is not None and not (isinstance(render_mode, str) and render_mode == "rgb_array"):
+            raise ValueError(f"{name}: render_mode must be None or 'rgb_array', got {render_mode!r}.")
+        width, height = int_keyword(name, "width", width, 1, unit="pixels"), int_keyword(name, "height", height, 1, unit="pixels")
+        if camera is not None and not isinstance(camera, str):
+            camera = int_keyword(name, "camera", camera, -1, unit="(a camera id, -1 for the free camera) or a camera name")
         spec = mujoco.MjSpec.from_file(str(model_path(self.MODEL_FILE)))
         self._edit_spec(spec)
         self.model = spec.compile()
@@ -87,6 +98,10 @@ class MujocoLessonEnv(gym.Env):
             raise ValueError(
                 f"{self.MODEL_FILE}: timestep {self.model.opt.timestep} does not divide the sample time {self.SAMPLE_TIME}."
             )
+        if isinstance(camera, str):
+            self._id(mujoco.mjtObj.mjOBJ_CAMERA, camera)  # a ValueError that names the camera the model lacks
+        elif camera is not None and camera >= self.model.ncam:
+            raise ValueError(f"{name}: camera must be -1 (the free camera) or a camera id below {self.model.ncam}, got {camera}.")
         self.render_mode = render_mode
         self._render_size = (height, width)
         self._camera = camera
@@ -156,11 +171,15 @@ class MujocoLessonEnv(gym.Env):
             raise RuntimeError(f"{type(self).__name__}: the simulation became unstable (NaN or bad acceleration). Reset the env.")
 
     def render(self):
+        """The current state as an RGB image (``height x width x 3``, uint8) with ``render_mode="rgb_array"``
+        (``None`` otherwise), from ``camera`` (MuJoCo's free camera when it is ``None``). Offscreen:
+        where MuJoCo cannot render (a machine without a display and without EGL or OSMesa) it raises
+        :class:`~course_lib.rendering.RenderingUnavailableError`, one line that says what to install."""
         if self.render_mode != "rgb_array":
             return None
         if self._renderer is None:
             height, width = self._render_size
-            self._renderer = mujoco.Renderer(self.model, height=height, width=width)
+            self._renderer = make_renderer(self.model, height=height, width=width)
         mujoco.mj_camlight(self.model, self.data)  # cameras and lights of the current state
         cam = self._camera if self._camera is not None else -1
         self._renderer.update_scene(self.data, camera=cam)

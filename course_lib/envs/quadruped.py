@@ -98,8 +98,8 @@ class QuadrupedWalkEnv(LeggedRobotEnv):
     plus (``stance_feedforward=True``, the default) the constant torques that hold the stand pose
     (:meth:`standing_torques`), like lesson 1's gravity compensation; the motors limit the sum to
     +/-10 N m. Without the feed-forward a zero action collapses the robot in 0.2 s; with it a
-    zero action holds for about 1 s. Actions outside ``[-1, 1]``, of the wrong shape or not
-    finite raise ``ValueError``.
+    zero action holds for about 1 s. Actions outside ``[-1, 1]``, of the wrong shape, not
+    real (complex, say) or not finite raise ``ValueError``.
 
     **Reward** ``r = v_x + 25 Ts/Tf - 50 h_err^2 - 20 theta^2 - 0.02 sum_i u_i(t-1)^2``; each
     term is in ``info`` with its sign, and the terms sum to the reward:
@@ -140,8 +140,9 @@ class QuadrupedWalkEnv(LeggedRobotEnv):
     those torques as feedforward holds it at 0.500 m for the whole episode from random resets,
     with a return of about 17.4 (``models/quadruped/README.md`` has the measurements).
 
-    **Arguments**: ``render_mode="rgb_array"`` (headless rendering needs ``MUJOCO_GL=egl`` on
-    machines without a display), ``width``, ``height``, ``camera`` (default: the model's
+    **Arguments** (checked at construction, see :class:`~course_lib.envs.legged.LeggedRobotEnv`):
+    ``render_mode="rgb_array"`` (offscreen rendering with the OpenGL backend ``import course_lib``
+    chose for this computer, see :mod:`course_lib.rendering`), ``width``, ``height``, ``camera`` (default: the model's
     ``track`` camera, which follows the torso from the side), ``stance_feedforward``,
     ``fall_penalty``, ``roll_weight``, ``extra_alive_bonus`` (the course's reward terms, see
     :class:`~course_lib.envs.legged.LeggedRobotEnv`).

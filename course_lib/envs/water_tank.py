@@ -9,7 +9,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from ._checks import ActionChecker
+from ._checks import ActionChecker, real_keyword
 
 __all__ = ["WaterTankEnv", "TankParameters", "watertank_requirement", "watertank_reward"]
 
@@ -96,8 +96,8 @@ class WaterTankEnv(gym.Env):
     in, never out (``V >= 0``), and its drive saturates at 5 V. Holding 2 m takes
     ``a sqrt(2) / b = 0.57 V``; at 5 V the level rises by about 1 m/s, so the range leaves
     ample authority for the 2 s rise without being wildly oversized. The action is applied as
-    given: an action outside the range, of the wrong shape, or not finite raises
-    ``ValueError``.
+    given: an action outside the range, of the wrong shape, not real (complex, say) or
+    not finite raises ``ValueError``.
 
     **Reward**: ``reward_fn(H(k+1), t(k+1))``, by default the reward generated from the
     lesson's step-response requirement with weight 10 and the quadratic exterior penalty
@@ -108,9 +108,12 @@ class WaterTankEnv(gym.Env):
     ``bounds``), and ``reward_penalty`` (the reward, which is all penalty: the one reward term,
     ``REWARD_TERMS``).
 
-    **Arguments**: ``h0``, ``hf`` (levels of the reference step, m), ``reward_fn`` (any
-    ``f(h, t) -> float``; ``None`` for the default), ``initial_level_noise`` (standard deviation
-    of a Gaussian perturbation of the starting level, m; 0 by default, as in the original).
+    **Arguments**, checked at construction (a ``TypeError`` or ``ValueError`` of one line that
+    names the keyword and what it accepts): ``h0``, ``hf`` (levels of the reference step, m,
+    finite real numbers >= 0), ``reward_fn`` (any ``f(h, t) -> float``; ``None`` for the
+    default), ``initial_level_noise`` (standard deviation of a Gaussian perturbation of the
+    starting level, m, a finite real number >= 0; 0 by default, as in the original),
+    ``render_mode`` (``None``: the tank is plotted, not rendered).
     """
 
     metadata = {"render_modes": []}
@@ -129,15 +132,18 @@ class WaterTankEnv(gym.Env):
         initial_level_noise: float = 0.0,
         render_mode: str | None = None,
     ):
+        name = type(self).__name__
         if render_mode is not None:
-            raise ValueError("WaterTankEnv has no render modes; plot the response with course_lib.viz instead.")
-        if min(h0, hf) < 0:
-            raise ValueError("Tank levels h0 and hf must be >= 0 m.")
-        if initial_level_noise < 0:
-            raise ValueError("initial_level_noise is a standard deviation and must be >= 0.")
-        self.h0, self.hf = float(h0), float(hf)
+            raise ValueError(
+                f"{name} has no render modes (render_mode must be None); plot the response with course_lib.viz instead."
+            )
+        self.h0 = real_keyword(name, "h0", h0, 0, unit="m")
+        self.hf = real_keyword(name, "hf", hf, 0, unit="m")
+        if reward_fn is not None and not callable(reward_fn):
+            raise TypeError(f"{name}: reward_fn must be a function f(h, t) -> float or None, got {reward_fn!r}.")
+        noise = real_keyword(name, "initial_level_noise", initial_level_noise, 0, unit="m", note="a standard deviation")
         self.reward_fn = reward_fn if reward_fn is not None else watertank_reward(self.h0, self.hf)
-        self.initial_level_noise = float(initial_level_noise)
+        self.initial_level_noise = noise
         self.frame_skip = self.FRAME_SKIP
         p = TankParameters
         self.action_space = spaces.Box(p.v_min, p.v_max, shape=(1,), dtype=np.float32)

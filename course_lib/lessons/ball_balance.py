@@ -274,15 +274,19 @@ def plate_closeup(
 ):
     """An RGB image (``height x width x 3``) of the plate and ball seen from close by, in the env's current state.
 
-    Renders offscreen (set ``MUJOCO_GL=egl`` on machines without a display before importing mujoco).
+    Renders offscreen, with the OpenGL backend ``import course_lib`` chose for this computer
+    (:mod:`course_lib.rendering`); where MuJoCo cannot render it raises
+    :class:`~course_lib.rendering.RenderingUnavailableError`, one line that says what to install.
     """
     import mujoco
+
+    from ..rendering import make_renderer
 
     u = env.unwrapped
     camera = mujoco.MjvCamera()
     camera.lookat[:], _ = u.plate_frame()
     camera.distance, camera.azimuth, camera.elevation = distance, azimuth, elevation
-    with mujoco.Renderer(u.model, height=height, width=width) as renderer:
+    with make_renderer(u.model, height=height, width=width) as renderer:
         renderer.update_scene(u.data, camera=camera)
         return renderer.render()
 

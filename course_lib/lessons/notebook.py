@@ -54,7 +54,11 @@ def show_shipped_training(lesson, plot: bool = True, losses: bool = False) -> di
     (``None`` when no agent ships)."""
     import matplotlib.pyplot as plt
 
-    entry = load_manifest().get(lesson.pretrained)
+    try:
+        entry = load_manifest().get(lesson.pretrained)
+    except PretrainedError as exc:  # a missing or broken manifest: say so, and let the notebook go on
+        print(exc)
+        return None
     if entry is None:
         print(f"No shipped agent for this lesson yet; train one with `python -m course_lib train {lesson.name} --seed 0`.")
         return None

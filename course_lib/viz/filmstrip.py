@@ -1,13 +1,18 @@
 """A filmstrip: rendered frames of a recorded episode in one row, no 3-D viewer needed.
 
-MuJoCo renders offscreen (``MUJOCO_GL=egl`` on a machine without a display); each frame is the
-model put in the recorded state (``qpos``) and drawn from one of its cameras.
+MuJoCo renders offscreen, with the OpenGL backend ``import course_lib`` chose for this computer
+(:mod:`course_lib.rendering`); each frame is the model put in the recorded state (``qpos``) and
+drawn from one of its cameras. Where MuJoCo cannot render (a machine without a display and
+without EGL or OSMesa) both functions raise
+:class:`~course_lib.rendering.RenderingUnavailableError`, one line that says what to install.
 """
 
 from __future__ import annotations
 
 import mujoco
 import numpy as np
+
+from ..rendering import make_renderer
 
 __all__ = ["render_states", "plot_filmstrip"]
 
@@ -25,7 +30,7 @@ def render_states(model: mujoco.MjModel, qpos, camera: str | int = -1, width: in
         raise ValueError(f"the model has no camera {camera!r}.")
     data = mujoco.MjData(model)
     images = np.empty((len(qpos), height, width, 3), dtype=np.uint8)
-    with mujoco.Renderer(model, height=height, width=width) as renderer:
+    with make_renderer(model, height=height, width=width) as renderer:
         for i, q in enumerate(qpos):
             data.qpos[:] = q
             mujoco.mj_forward(model, data)
