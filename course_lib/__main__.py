@@ -14,10 +14,15 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import pathlib
 import shlex
 import sys
 import time
+import warnings
+import zipfile
+
+from .torch_setup import MAX_THREADS
 
 __all__ = ["main"]
 
@@ -25,6 +30,39 @@ __all__ = ["main"]
 #: training evaluator's (10000, ...) and of the tests' (900000, ...), so that an agent is not chosen
 #: on the episodes it is later judged on.
 CONFIRM_SEED = 500_000
+#: The largest ``--seed``: numpy's global generator, which SB3 seeds, takes seeds below 2**32.
+MAX_SEED = 2**32 - 1
+#: The exit status of a command stopped by Ctrl-C (128 + SIGINT), as shells report it.
+INTERRUPTED = 130
+
+
+def _one_line(text) -> str:
+    """``text`` on one line (exception messages may span several)."""
+    return " ".join(str(text).split())
+
+
+class _Parser(argparse.ArgumentParser):
+    """An argument parser whose usage errors are one line that points to ``--help``."""
+
+    def error(self, message):
+        self.exit(2, f"error: {_one_line(message)} (see `{self.prog} --help`)\n")
+
+
+def _whole_number(minimum: int, maximum: int | None = None):
+    """An argparse ``type``: a whole number of at least ``minimum`` (and at most ``maximum``)."""
+
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            value = None
+        if value is None or value < minimum or (maximum is not None and value > maximum):
+            wanted = f"from {minimum} to {maximum}" if maximum is not None else f"of at least {minimum}"
+            raise argparse.ArgumentTypeError(f"give a whole number {wanted}, not {text!r}")
+        return value
+
+    parse.__name__ = "whole number"  # argparse names the type in some messages
+    return parse
 
 
 def _lesson(name: str):
@@ -57,9 +95,70 @@ def _load_agent(lesson, agent_arg: str):
 
     path = pathlib.Path(agent_arg)
     if not path.is_file():
-        raise SystemExit(f"error: --agent must be 'pretrained', 'untrained' or a saved agent .zip; {path} does not exist.")
-    model = ALGORITHMS[agent_algorithm(lesson.algorithm)].load(path, device="cpu")
+        what = "is a folder" if path.is_dir() else "does not exist"
+        raise SystemExit(f"error: --agent must be 'pretrained', 'untrained' or a saved agent .zip; {path} {what}.")
+    _check_agent_file(lesson, path, "--agent")
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            model = ALGORITHMS[agent_algorithm(lesson.algorithm)].load(path, device="cpu")
+    except Exception as exc:  # SB3 raises several kinds for a broken file
+        raise SystemExit(f"error: --agent {path} is not a readable agent file ({_brief(exc)}).") from None
     return configure_loaded(model, getattr(model, "gradient_threshold", 1.0))
+
+
+def _brief(exc: BaseException, limit: int = 300) -> str:
+    """An exception as one line of at most about ``limit`` characters."""
+    text = _one_line(f"{type(exc).__name__}: {exc}")
+    return text if len(text) <= limit else text[:limit] + "..."
+
+
+def _saved_algorithm(data: dict) -> str:
+    """The algorithm of an agent saved by SB3, from its saved attributes (DDPG is SB3's TD3 with one
+    critic, no policy delay and no target noise)."""
+    if "ent_coef" in data:
+        return "sac"
+    if "policy_delay" in data:
+        ddpg = (
+            data.get("policy_delay") == 1
+            and not data.get("target_noise_clip")
+            and (data.get("policy_kwargs") or {}).get("n_critics") == 1
+        )
+        return "ddpg" if ddpg else "td3"
+    return "unknown"
+
+
+def _check_agent_file(lesson, path: pathlib.Path, option: str) -> None:
+    """Exit with one line unless ``path`` is a readable saved agent of ``lesson``'s algorithm and spaces."""
+    from stable_baselines3.common.save_util import load_from_zip_file
+
+    from .agents.builders import agent_algorithm
+
+    unreadable = f"error: {option} {path} is not a readable agent file"
+    advice = "pass a .zip that the course saved (runs/<name>/final.zip or pretrained/<name>.zip)"
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            data, _, _ = load_from_zip_file(path, device="cpu", print_system_info=False)
+    except Exception as exc:  # not a zip, cut short, an entry that does not unpickle, ...
+        why = "not a zip file, or one cut short" if isinstance(exc.__cause__, zipfile.BadZipFile) else _brief(exc)
+        raise SystemExit(f"{unreadable} ({why}): {advice}.") from None
+    spaces = [getattr((data or {}).get(key), "shape", None) for key in ("observation_space", "action_space")]
+    if None in spaces:
+        raise SystemExit(f"{unreadable} (no observation and action spaces in it): {advice}.")
+    env = lesson.make_env()
+    try:
+        wanted = (agent_algorithm(lesson.algorithm), env.observation_space.shape, env.action_space.shape)
+    finally:
+        env.close()
+    found = (_saved_algorithm(data), *spaces)
+    if found != wanted:
+        raise SystemExit(
+            f"error: {option} {path} is a{'n' if found[0][0] in 'aeiou' else ''} {found[0].upper()} agent for observation "
+            f"{found[1]}, action {found[2]}, not an agent of lesson {lesson.name!r} ({wanted[0].upper()}, observation "
+            f"{wanted[1]}, action {wanted[2]}): pass one trained for it (`python -m course_lib train {lesson.name}` "
+            f"saves runs/{lesson.pretrained}_seed0/final.zip)."
+        )
 
 
 def cmd_list(args) -> int:
@@ -70,8 +169,29 @@ def cmd_list(args) -> int:
     return 0
 
 
+def _check_plot_path(text: str) -> None:
+    """Exit with one line unless matplotlib can write a figure to ``text`` (checked before the episode runs)."""
+    from matplotlib.figure import Figure
+
+    path = pathlib.Path(text)
+    formats = Figure().canvas.get_supported_filetypes()
+    if path.is_dir():
+        raise SystemExit(f"error: --plot {text} is a folder; name the figure's file (e.g. {path / 'episode.png'}).")
+    if path.suffix.lstrip(".").lower() not in formats:
+        raise SystemExit(
+            f"error: --plot {text}: end the file name with .png, .svg or .pdf (matplotlib writes {', '.join(sorted(formats))})."
+        )
+    folder = path.parent
+    if not folder.is_dir():
+        raise SystemExit(f"error: --plot {text}: the folder {folder} does not exist; create it first or choose another.")
+    if not os.access(folder, os.W_OK) or (path.exists() and not os.access(path, os.W_OK)):
+        raise SystemExit(f"error: --plot {text}: cannot write there; choose a file in a folder you can write to.")
+
+
 def cmd_simulate(args) -> int:
     lesson = _lesson(args.lesson)
+    if args.plot:
+        _check_plot_path(args.plot)
     agent = _load_agent(lesson, args.agent)
     run = lesson.simulate(agent, seed=args.seed)
     summary = {k: v for k, v in run.items() if isinstance(v, (int, float, bool, dict))}  # scalars and metrics
@@ -86,7 +206,8 @@ def cmd_simulate(args) -> int:
 def cmd_evaluate(args) -> int:
     lesson = _lesson(args.lesson)
     agent = _load_agent(lesson, args.agent)
-    report = lesson.evaluate(agent, episodes=args.episodes or lesson.bar.episodes, seed=args.seed)
+    episodes = args.episodes if args.episodes is not None else lesson.bar.episodes
+    report = lesson.evaluate(agent, episodes=episodes, seed=args.seed)
     print(json.dumps(report, indent=2, default=float))
     print(f"bar: {lesson.bar.description}\n{'PASSED' if report['passed'] else 'FAILED'}")
     return 0 if report["passed"] else 1
@@ -96,31 +217,13 @@ def cmd_train(args) -> int:
     from .agents.builders import agent_algorithm, build_agent
     from .pretrained import library_versions, publish
     from .training import ESTrainingOptions, Evaluator, TrainingOptions, short_mode, train, train_es
+    from .training.checkpoints import save_final
 
     lesson = _lesson(args.lesson)
     config = lesson.load_config()
-    env_kwargs = {}
-    if args.original_reward:
-        if lesson.original_reward is None:
-            raise SystemExit(f"error: --original-reward is for the legged lessons; {lesson.name!r} has the original's reward.")
-        env_kwargs = dict(lesson.original_reward)
-    if args.init_from:  # a warm start's own agent options (slower learning rates, say) replace the config's
-        config["agent"] = {**config.get("agent", {}), **config.get("warm_start", {}).get("agent", {})}
-    env = lesson.make_env(**env_kwargs)
-    agent = build_agent(agent_algorithm(lesson.algorithm), env, config=config, seed=args.seed)
-    if args.init_from:  # a warm start: every network from a saved agent, the rest as configured
-        init = pathlib.Path(args.init_from)
-        if not init.is_file():
-            raise SystemExit(f"error: --init-from {init}: no such agent file (a .zip saved by SB3).")
-        try:
-            agent.set_parameters(str(init), exact_match=True, device="cpu")
-        except Exception as exc:  # SB3 raises several kinds for a wrong or broken file
-            raise SystemExit(f"error: --init-from {init}: not an agent of this lesson's networks ({exc}).") from None
-        config["es"] = {**config.get("es", {}), **config.get("warm_start_es", {})}
     kind = lesson.training_kind
     if args.init_from and config.get("warm_start", {}).get("method") == "es":
         kind = "es"  # this lesson's warm start is a stage of the ES-RL loop (the config's es and warm_start_es)
-    run_dir = pathlib.Path(args.run_dir or f"runs/{lesson.pretrained}_seed{args.seed}")
     if (args.workers is not None or args.ray_address) and kind != "es":
         raise SystemExit(
             f"error: --workers and --ray-address are for the ES-TD3 lessons (and for warm starts that the config trains by "
@@ -128,8 +231,41 @@ def cmd_train(args) -> int:
         )
     if args.confirm and not args.until_bar:
         raise SystemExit("error: --confirm N adds resets to --until-bar's check; give --until-bar as well.")
-    if args.confirm < 0:
-        raise SystemExit(f"error: --confirm takes a number of extra episodes (0, the default, for none), not {args.confirm}.")
+    if args.ray_address:
+        _check_ray_address(args.ray_address)
+    env_kwargs = {}
+    if args.original_reward:
+        if lesson.original_reward is None:
+            raise SystemExit(f"error: --original-reward is for the legged lessons; {lesson.name!r} has the original's reward.")
+        env_kwargs = dict(lesson.original_reward)
+    if args.init_from:  # a warm start's own agent options (slower learning rates, say) replace the config's
+        init = pathlib.Path(args.init_from)
+        if not init.is_file():
+            what = "is a folder" if init.is_dir() else "does not exist"
+            raise SystemExit(f"error: --init-from {init} {what}: pass an agent file (a .zip saved by the course).")
+        _check_agent_file(lesson, init, "--init-from")
+        config["agent"] = {**config.get("agent", {}), **config.get("warm_start", {}).get("agent", {})}
+    env = lesson.make_env(**env_kwargs)
+    agent = build_agent(agent_algorithm(lesson.algorithm), env, config=config, seed=args.seed)
+    if args.init_from:  # a warm start: every network from a saved agent, the rest as configured
+        try:
+            agent.set_parameters(str(init), exact_match=True, device="cpu")
+        except Exception as exc:  # SB3 raises several kinds for a wrong or broken file
+            raise SystemExit(
+                f"error: --init-from {init}: its networks are not this lesson's ({_brief(exc)}); pass an agent saved "
+                f"with lesson {lesson.name!r}'s network sizes."
+            ) from None
+        config["es"] = {**config.get("es", {}), **config.get("warm_start_es", {})}
+    if args.publish and short_mode():
+        raise SystemExit("error: --publish is refused in short mode, whose agents are not trained: unset COURSE_SHORT.")
+    run_dir = pathlib.Path(args.run_dir or f"runs/{lesson.pretrained}_seed{args.seed}")
+    args.checkpoint_dir = run_dir  # for the message of an interrupted run
+    if args.resume:  # the checkpoint complete, undamaged and of this seed, before anything is trained
+        from .training.checkpoints import CHECKPOINT_FILES, prepare_run_dir
+        from .training.es_rl import ES_CHECKPOINT_FILES
+
+        marker = ES_CHECKPOINT_FILES["state"] if kind == "es" else CHECKPOINT_FILES["state"]
+        prepare_run_dir(run_dir, marker, resume=True, seed=args.seed)
     t0 = time.perf_counter()
 
     def bar_report(model, early: bool = False) -> dict:  # the bar on the CLI's own resets (seed 0); the tests draw others
@@ -157,7 +293,7 @@ def cmd_train(args) -> int:
 
     if kind == "es":  # the evolution-strategy loop over a population of TD3 (or DDPG) actors
         es = {**config["es"], "seed": args.seed, "progress_bar": not args.no_progress, "verbose": 1 if args.no_progress else 0}
-        if args.max_episodes:
+        if args.max_episodes is not None:
             es["max_generations"] = args.max_episodes
         if args.ray_address:  # the results do not depend on the backend (every backend gives the same)
             es.update(parallel_backend="ray", ray_address=args.ray_address)
@@ -172,10 +308,11 @@ def cmd_train(args) -> int:
             env_kwargs=env_kwargs,
             checkpoint_dir=run_dir,
             resume=args.resume,
+            overwrite=args.overwrite,
             stop_condition=stop_condition,
         )
     else:
-        if args.max_episodes:
+        if args.max_episodes is not None:
             config["training"]["max_episodes"] = args.max_episodes
         options = TrainingOptions.from_dict(config["training"])
         evaluator = Evaluator.from_dict(config["evaluator"]) if config.get("evaluator") else None
@@ -192,28 +329,26 @@ def cmd_train(args) -> int:
             evaluator=evaluator,
             checkpoint_dir=run_dir,
             resume=args.resume,
+            overwrite=args.overwrite,
             progress_bar=progress,
             stop_condition=stop_condition,
             callbacks=callbacks,
         )
     wall = time.perf_counter() - t0
-    agent.save(run_dir / "final.zip")
-    result.save(run_dir / "final.result.json")
+    saved_in = save_final(agent, result, run_dir)  # elsewhere, with a warning, where run_dir cannot be written
     print(result.summary())
     report = bar_report(agent)
     print(json.dumps({"bar_passed": report["passed"], "evaluation": report}, indent=2, default=float))
     if not args.publish:
         return 0
-    if short_mode():
-        raise SystemExit("error: refusing to publish an agent trained in short mode (unset COURSE_SHORT).")
     if not report["passed"]:
         print(f"error: not publishing {lesson.pretrained}: it does not pass the bar ({lesson.bar.description}).", file=sys.stderr)
         return 1
     # a resumed run continues exactly: the command that reproduces it is the one without --resume
-    command = "python -m course_lib " + " ".join(shlex.quote(a) for a in args.argv if a != "--resume")
+    command = "python -m course_lib " + " ".join(shlex.quote(a) for a in args.argv if a not in ("--resume", "--overwrite"))
     entry = publish(
         lesson.pretrained,
-        run_dir / "final.zip",
+        saved_in / "final.zip",
         {
             "lesson": lesson.name,
             "algorithm": agent_algorithm(lesson.algorithm),
@@ -257,48 +392,67 @@ def cmd_baseline(args) -> int:
     """Plain TD3 on an ES-TD3 lesson's env, same networks and TD3 settings, for a step budget."""
     from .agents.builders import build_agent
     from .training import train
+    from .training.checkpoints import CHECKPOINT_FILES, prepare_run_dir, save_final
 
     lesson = _lesson(args.lesson)
     if lesson.baseline is None:
         raise SystemExit(f"error: lesson {lesson.name!r} has no plain-TD3 baseline (only the ES-TD3 lessons do).")
-    if args.steps < 1:
-        raise SystemExit("error: --steps must be a positive number of environment steps.")
+    output = pathlib.Path(args.output) if args.output else None
+    if output is not None and output.is_dir():
+        raise SystemExit(f"error: --output {output} is a folder; name the JSON file to write (e.g. {output / 'td3.json'}).")
+    run_dir = pathlib.Path(args.run_dir or f"runs/{lesson.name}_td3_baseline_seed{args.seed}")
+    if run_dir.exists() and not run_dir.is_dir():
+        raise SystemExit(f"error: --run-dir {run_dir} is a file; name a folder for the checkpoints.")
     config, options = lesson.baseline(args.steps)
     env = lesson.make_env()
     agent = build_agent("td3", env, config=config, seed=args.seed)
-    run_dir = pathlib.Path(args.run_dir or f"runs/{lesson.name}_td3_baseline_seed{args.seed}")
+    args.checkpoint_dir = run_dir  # for the message of an interrupted run
+    if args.resume:  # complete, undamaged and of this seed, before anything is trained
+        prepare_run_dir(run_dir, CHECKPOINT_FILES["state"], resume=True, seed=args.seed)
     result = train(
         agent,
         options=options,
         checkpoint_dir=run_dir,
         resume=args.resume,
+        overwrite=args.overwrite,
         progress_bar=not args.no_progress,
     )
     result.info["command"] = "python -m course_lib " + " ".join(shlex.quote(a) for a in args.argv)
-    path = result.save(pathlib.Path(args.output) if args.output else run_dir / "final.result.json")
-    agent.save(run_dir / "final.zip")
+    saved_in = save_final(agent, result, run_dir)
+    path = saved_in / "final.result.json"
+    if output is not None:
+        path = result.save(output)
     print(result.summary())
     print(f"history written to {path}")
     return 0
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
-        prog="python -m course_lib", description="rl-course lessons: train, simulate and evaluate agents."
-    )
+    parser = _Parser(prog="python -m course_lib", description="rl-course lessons: train, simulate and evaluate agents.")
     sub = parser.add_subparsers(dest="command", required=True)
     sub.add_parser("list", help="list the lessons").set_defaults(func=cmd_list)
 
     def common(p):
         p.add_argument("lesson", help="lesson name (see `list`)")
-        p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
-        p.add_argument("--threads", type=int, default=1, help="torch threads (default 1: fastest for these small networks)")
+        p.add_argument("--seed", type=_whole_number(0, MAX_SEED), default=0, help="random seed (default 0)")
+        p.add_argument(
+            "--threads",
+            type=_whole_number(1, MAX_THREADS),
+            help="torch threads (default: $COURSE_TORCH_THREADS, else 1, the fastest for these small networks)",
+        )
 
     p = sub.add_parser("train", help="train a lesson's agent (checkpoints under runs/)")
     common(p)
     p.add_argument("--resume", action="store_true", help="continue from the last checkpoint in the run directory")
+    p.add_argument(
+        "--overwrite",
+        action="store_true",
+        help="start afresh in a run directory that holds a run, deleting that run (without it, such a directory is refused)",
+    )
     p.add_argument("--run-dir", help="checkpoint directory (default runs/<pretrained>_seed<seed>)")
-    p.add_argument("--max-episodes", type=int, help="override the config's maximum episodes (generations for ES-TD3)")
+    p.add_argument(
+        "--max-episodes", type=_whole_number(1), help="override the config's maximum episodes (generations for ES-TD3)"
+    )
     p.add_argument(
         "--publish", action="store_true", help="if the agent passes the bar, copy it to pretrained/ and update the manifest"
     )
@@ -315,7 +469,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument(
         "--workers",
-        type=int,
+        type=_whole_number(0),
         help="ES-TD3: population evaluation processes (0: in this process); the results are the same for any value",
     )
     p.add_argument(
@@ -331,7 +485,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument(
         "--confirm",
-        type=int,
+        type=_whole_number(0),
         default=0,
         metavar="N",
         help=(
@@ -343,9 +497,14 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("baseline", help="train the plain-TD3 baseline of an ES-TD3 lesson for a step budget")
     common(p)
-    p.add_argument("--steps", type=int, required=True, help="environment steps (use the ES run's total_steps)")
+    p.add_argument("--steps", type=_whole_number(1), required=True, help="environment steps (use the ES run's total_steps)")
     p.add_argument("--run-dir", help="checkpoint directory (default runs/<lesson>_td3_baseline_seed<seed>)")
     p.add_argument("--resume", action="store_true", help="continue from the last checkpoint in the run directory")
+    p.add_argument(
+        "--overwrite",
+        action="store_true",
+        help="start afresh in a run directory that holds a run, deleting that run (without it, such a directory is refused)",
+    )
     p.add_argument("--output", help="where to write the history JSON (default <run-dir>/final.result.json)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar (for logs)")
     p.set_defaults(func=cmd_baseline)
@@ -362,25 +521,88 @@ def build_parser() -> argparse.ArgumentParser:
         if name == "simulate":
             p.add_argument("--plot", help="save a figure of the episode to this file (png, svg, pdf)")
         else:
-            p.add_argument("--episodes", type=int, help="evaluation episodes (default: the bar's)")
+            p.add_argument("--episodes", type=_whole_number(1), help="evaluation episodes (default: the bar's)")
         p.set_defaults(func=func)
     return parser
+
+
+def _check_ray_address(address: str) -> None:
+    """Exit with one line, within seconds, unless Ray is installed and ``address`` answers."""
+    import importlib.util
+
+    if importlib.util.find_spec("ray") is None:
+        raise SystemExit(
+            "error: --ray-address needs Ray, an optional dependency: `pip install ray`, or leave --ray-address out "
+            "(--workers N evaluates on this machine's cores)."
+        )
+    from .training.parallel import check_ray_address
+
+    try:
+        check_ray_address(address, named_by="--ray-address")
+    except (ConnectionError, ValueError) as exc:
+        raise SystemExit(f"error: {_one_line(exc)}") from None
+
+
+def _interrupted(args) -> str:
+    """What to do after Ctrl-C: for a training run, how to go on from its last checkpoint."""
+    run_dir = getattr(args, "checkpoint_dir", None)
+    if run_dir is None:
+        return "interrupted: nothing was saved; run the command again to start over."
+    from .training.checkpoints import checkpoint_exists
+    from .training.es_rl.trainer import ES_CHECKPOINT_FILES
+
+    command = "python -m course_lib " + shlex.join(a for a in args.argv if a not in ("--resume", "--overwrite"))
+    if checkpoint_exists(run_dir) or checkpoint_exists(run_dir, ES_CHECKPOINT_FILES["state"]):
+        return f"interrupted; the last checkpoint is in {run_dir}: continue with `{command} --resume`"
+    return f"interrupted before the first checkpoint (none in {run_dir}): start again with `{command}`"
+
+
+def _os_error(exc: OSError) -> str:
+    """A file-system error as one line that names the file."""
+    if exc.filename is not None and exc.strerror:
+        return f"error: cannot use {exc.filename}: {exc.strerror}; check the path and its permissions."
+    return f"error: {_one_line(exc)}"
+
+
+def _run(args) -> int:
+    from .torch_setup import configure_torch
+
+    try:
+        configure_torch(getattr(args, "threads", None))
+    except ValueError as exc:  # a bad $COURSE_TORCH_THREADS (--threads itself is checked by the parser)
+        raise SystemExit(f"error: {exc}") from None
+    import course_lib  # noqa: F401  (registers the environments)
+    from course_lib.training import CheckpointError
+    from course_lib.training.checkpoints import CheckpointWarning
+
+    default_show = warnings.showwarning
+
+    def show(message, category, *rest, **kw):  # the course's own warnings as one line, like its errors
+        if issubclass(category, CheckpointWarning):
+            print(f"warning: {_one_line(message)}", file=sys.stderr)
+        else:
+            default_show(message, category, *rest, **kw)
+
+    warnings.showwarning = show
+    try:
+        return args.func(args)
+    except CheckpointError as exc:
+        raise SystemExit(f"error: {_one_line(exc)}") from None
+    except ConnectionError as exc:  # a Ray cluster that went away, or that Ray itself could not join
+        raise SystemExit(f"error: {_one_line(exc)}") from None
+    except OSError as exc:  # a file the command cannot read or write (a full disk, a folder without permission)
+        raise SystemExit(_os_error(exc)) from None
 
 
 def main(argv=None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     args = build_parser().parse_args(argv)
     args.argv = argv
-    from .torch_setup import configure_torch
-
-    configure_torch(getattr(args, "threads", None))
-    import course_lib  # noqa: F401  (registers the environments)
-    from course_lib.training import CheckpointError
-
     try:
-        return args.func(args)
-    except CheckpointError as exc:
-        raise SystemExit(f"error: {exc}") from None
+        return _run(args)
+    except KeyboardInterrupt:
+        print(_interrupted(args), file=sys.stderr)
+        return INTERRUPTED
 
 
 if __name__ == "__main__":

@@ -1,3 +1,4 @@
+import json
 import subprocess
 import sys
 
@@ -26,12 +27,13 @@ def test_unknown_lesson_is_a_clear_error():
     assert "unknown lesson 'bogus'" in out.stderr and "watertank" in out.stderr
 
 
-def test_confirm_needs_until_bar_and_a_non_negative_count(tmp_path):
+def test_confirm_needs_until_bar_and_a_non_negative_count(tmp_path, capsys):
     run = ["train", "watertank", "--seed", "0", "--run-dir", str(tmp_path / "run"), "--no-progress"]
     with pytest.raises(SystemExit, match="give --until-bar as well"):
         main([*run, "--confirm", "10"])
-    with pytest.raises(SystemExit, match=r"\(0, the default, for none\), not -3"):
+    with pytest.raises(SystemExit) as exc:
         main([*run, "--until-bar", "--confirm", "-3"])
+    assert exc.value.code == 2 and "--confirm: give a whole number of at least 0, not '-3'" in capsys.readouterr().err
     assert not (tmp_path / "run").exists()  # refused before any training
 
 
@@ -63,6 +65,15 @@ def test_short_training_run_and_resume(tmp_path, monkeypatch, capsys):
     assert "6 episodes" in capsys.readouterr().out  # 3 short-mode episodes, then 3 more
     with pytest.raises(SystemExit, match="short mode"):
         main(["train", "watertank", "--seed", "0", "--run-dir", str(run_dir), "--no-progress", "--publish"])
+    before = (run_dir / "final.zip").read_bytes()
+    with pytest.raises(SystemExit, match="already holds a run.*--resume.*--overwrite"):  # never overwritten unasked
+        main(["train", "watertank", "--seed", "1", "--run-dir", str(run_dir), "--no-progress"])
+    assert (run_dir / "final.zip").read_bytes() == before
+    with pytest.raises(SystemExit, match="holds the run of seed 0.*--seed 0"):
+        main(["train", "watertank", "--seed", "5", "--run-dir", str(run_dir), "--no-progress", "--resume"])
+    assert main(["train", "watertank", "--seed", "1", "--run-dir", str(run_dir), "--no-progress", "--overwrite"]) == 0
+    assert (run_dir / "final.zip").read_bytes() != before
+    assert json.loads((run_dir / "state.json").read_text())["seed"] == 1
 
 
 def test_td3_baseline_of_the_es_lesson(tmp_path, monkeypatch, capsys):
@@ -79,8 +90,9 @@ def test_td3_baseline_of_the_es_lesson(tmp_path, monkeypatch, capsys):
     assert result.info["command"].startswith("python -m course_lib baseline biped --steps 200")
     with pytest.raises(SystemExit, match="no plain-TD3 baseline"):
         main(["baseline", "watertank", "--steps", "10"])
-    with pytest.raises(SystemExit, match="positive"):
+    with pytest.raises(SystemExit) as exc:
         main(["baseline", "biped", "--steps", "0"])
+    assert exc.value.code == 2 and "--steps: give a whole number of at least 1, not '0'" in capsys.readouterr().err
     with pytest.raises(SystemExit, match="--workers and --ray-address are for the ES-TD3 lessons"):
         main(["train", "watertank", "--workers", "2"])
     with pytest.raises(SystemExit, match="--workers and --ray-address are for the ES-TD3 lessons"):
@@ -147,10 +159,14 @@ def test_resume_from_a_corrupted_checkpoint_names_the_file_and_what_to_do(tmp_pa
     monkeypatch.setenv("COURSE_SHORT", "1")
     run_dir = tmp_path / "run"
     assert main(["train", "watertank", "--seed", "0", "--run-dir", str(run_dir), "--no-progress"]) == 0
-    agent_zip = run_dir / "agent.zip"
-    assert agent_zip.is_file()
-    agent_zip.write_bytes(agent_zip.read_bytes()[: agent_zip.stat().st_size // 2])  # cut short
+    agent_file = run_dir / "agent.pt"
+    whole = agent_file.read_bytes()
+    agent_file.write_bytes(whole[: len(whole) // 2])  # cut short
     with pytest.raises(SystemExit) as exc:
         main(["train", "watertank", "--seed", "0", "--run-dir", str(run_dir), "--resume", "--no-progress"])
     message = str(exc.value)
-    assert str(run_dir) in message and "cannot be read" in message and "Delete the folder" in message
+    assert str(agent_file) in message and "has changed" in message and "--overwrite" in message
+    agent_file.write_bytes(whole)
+    (run_dir / "replay_buffer.npz").unlink()
+    with pytest.raises(SystemExit, match="replay_buffer.npz is missing"):
+        main(["train", "watertank", "--seed", "0", "--run-dir", str(run_dir), "--resume", "--no-progress"])

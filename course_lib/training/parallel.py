@@ -63,6 +63,7 @@ __all__ = [
     "make_env_fn",
     "make_evaluator",
     "ray_address",
+    "check_ray_address",
     "actor_copy",
 ]
 
@@ -381,6 +382,33 @@ def _check_reachable(address: str, source: str, timeout_s: float = CONNECT_TIMEO
         socket.create_connection((host.strip("[]"), int(port)), timeout=timeout_s).close()
     except OSError as exc:
         raise ConnectionError(_unreachable(address, source, f"no answer on TCP port {port} ({exc})")) from exc
+
+
+def check_ray_address(
+    address: str | None = None, timeout_s: float = CONNECT_TIMEOUT_S, named_by: str | None = None
+) -> str | None:
+    """Check a Ray cluster's address before anything is built for it: returns the address that
+    :func:`ray_address` resolves (``None``: no cluster named, a local runtime is started).
+
+    ``host:port`` (or ``ray://host:port``) must answer a TCP connection within ``timeout_s``,
+    else :class:`ConnectionError`; ``"auto"`` is left to Ray; any other form raises
+    :class:`ValueError`; Ray is not imported. ``named_by`` is what the messages say named
+    the address (a command-line option, say) when it is given.
+    """
+    resolved, source = ray_address(address)
+    if address is not None and named_by:
+        source = named_by
+    if resolved is None or resolved == "auto":
+        return resolved
+    host, sep, port = resolved.split("://", 1)[-1].rpartition(":")
+    if not sep or not host or not port.isdigit() or not 0 < int(port) < 65536:
+        raise ValueError(
+            f"The Ray cluster address {resolved!r}, named by {source}, is not HOST:PORT (a port from 1 to 65535): pass "
+            "what `ray start --head` prints (<head-ip>:6379), 'auto' for the cluster `ray start` started on this "
+            "machine, or 'local' for a local Ray runtime."
+        )
+    _check_reachable(resolved, source, timeout_s)
+    return resolved
 
 
 def _connect_ray(ray, address: str, source: str) -> None:
