@@ -8,7 +8,10 @@ notebook widget via :func:`show_inline`) plays back with a time slider:
 entity                              content
 ==================================  ==================================================================
 ``world``                           view coordinates (right-handed, z up), static
-``world/bodies/<body>``             ``Transform3D`` of the body on the ``time`` timeline (seconds)
+``world/bodies/<body>``             ``Transform3D`` of the body on the ``time`` timeline (seconds), and
+                                    a static *framing marker*: a ``Mesh3D`` of one flat triangle
+                                    (nothing is drawn) from ``-r`` to ``r`` on the body's z axis, the
+                                    bounds the viewer needs to follow the body (:func:`episode_blueprint`)
 ``world/bodies/<body>/<geom>``      static geom pose in the body frame + its shape: ``Boxes3D``,
                                     ``Ellipsoids3D``, ``Capsules3D``, ``Cylinders3D`` or ``Mesh3D``
                                     (planes, meshes, height fields)
@@ -45,6 +48,11 @@ os.environ.setdefault("RERUN_NOTEBOOK_ASSET", "serve-local")  # must precede the
 __all__ = ["episode_blueprint", "eye_on_robot", "log_episode", "log_trajectory", "read_rrd", "show_inline", "entity_name"]
 
 TIMELINE = "time"
+
+#: rerun frames an entity it follows (``EyeControls3D.tracking_entity``) from this many times the
+#: radius of the entity's own bounding sphere; an entity without data of its own (a body's
+#: ``Transform3D`` alone) has no bounds, and then the eye does not follow it at all.
+_FOLLOW_FRAMING = 1.5
 
 
 def _rerun():
@@ -105,10 +113,34 @@ def _log_geometry(rr, rec, geoms: list[GeomSpec], bodies: list[str]) -> None:
         rec.log(entity, _shape(rr, spec), static=True)
 
 
+def _posed_bodies(geoms: list[GeomSpec]) -> list[int]:
+    """The bodies that carry geoms, the world (body 0) excepted: those logged with a pose."""
+    return sorted({g.body_id for g in geoms if g.body_id != 0})
+
+
+def _log_framing_markers(rr, rec, model, trajectory: Trajectory, geoms: list[GeomSpec], bodies: list[str]) -> None:
+    """Give every posed body entity bounds of its own, centred on the body's origin.
+
+    rerun's 3-D eye follows an entity by the centre of that entity's *own* bounding box (its
+    children's shapes do not count: a body's entity holds only its ``Transform3D``, so without
+    this the eye would stay where it starts) and, when it starts to follow, frames it from
+    ``_FOLLOW_FRAMING`` times the box's bounding-sphere radius. The marker is a triangle with no
+    area, corners ``(0, 0, -r)``, ``(0, 0, r)`` and the origin in the body frame: the renderer draws
+    nothing of it, and whatever the body's orientation its box is centred on the body's origin with
+    that radius ``r``, chosen so that a followed body is seen from the distance at which
+    :func:`eye_on_robot` frames the robot by default.
+    """
+    r = _default_distance(_robot_size(_first_positions(model, trajectory))) / _FOLLOW_FRAMING
+    corners = [[0.0, 0.0, -r], [0.0, 0.0, r], [0.0, 0.0, 0.0]]
+    marker = rr.Mesh3D(vertex_positions=corners, triangle_indices=[[0, 1, 2]])
+    for b in _posed_bodies(geoms):
+        rec.log(f"world/bodies/{bodies[b]}", marker, static=True)
+
+
 def _log_bodies(rr, rec, model, trajectory: Trajectory, geoms: list[GeomSpec], bodies: list[str]) -> None:
     positions, quats = trajectory.body_poses(model)
     index = [rr.TimeColumn(TIMELINE, duration=trajectory.times)]
-    for b in sorted({g.body_id for g in geoms if g.body_id != 0}):
+    for b in _posed_bodies(geoms):
         rec.send_columns(
             f"world/bodies/{bodies[b]}",
             indexes=index,
@@ -150,6 +182,7 @@ def log_trajectory(
     geoms = visual_geoms(model, max_group=max_group, skip_transparent=skip_transparent)
     bodies = body_names(model)
     _log_geometry(rr, recording, geoms, bodies)
+    _log_framing_markers(rr, recording, model, trajectory, geoms, bodies)
     if len(trajectory):
         _log_bodies(rr, recording, model, trajectory, geoms, bodies)
     _log_paths(rr, recording, trajectory)
@@ -165,6 +198,12 @@ def episode_blueprint(plots: dict[str, list[str]] | None = None, track: str | No
     panel's tree. ``track``: a body whose frame the 3-D camera follows (a walking robot's
     torso); ``eye``: ``{"position": (x, y, z), "look_target": (x, y, z)}``, where the camera
     starts (world frame, m; :func:`eye_on_robot` frames the robot at the first state).
+
+    A tracked body is followed by its entity ``world/bodies/<track>``: the camera keeps the
+    direction from ``eye`` and looks at the body's origin as it moves, from the distance at which
+    :func:`eye_on_robot` frames the robot by default. rerun follows an entity only by bounds of
+    its own, which the recording gives every posed body (the framing markers that
+    :func:`log_trajectory` writes); a recording without them leaves the camera where it starts.
     """
     rr = _rerun()
     rrb = rr.blueprint
@@ -184,23 +223,46 @@ def episode_blueprint(plots: dict[str, list[str]] | None = None, track: str | No
     return rrb.Blueprint(layout, time_panel, collapse_panels=True)
 
 
+def _first_positions(model: mujoco.MjModel, trajectory: Trajectory) -> np.ndarray:
+    """World positions ``(nbody, 3)`` of every body at the trajectory's first state (the model's
+    ``qpos0`` for an empty trajectory)."""
+    from .recording import body_poses
+
+    if not len(trajectory):
+        return body_poses(model, np.asarray(model.qpos0, dtype=float)[None])[0][0]
+    mocap = [None if m is None else m[:1] for m in (trajectory.mocap_pos, trajectory.mocap_quat)]
+    return body_poses(model, np.asarray(trajectory.qpos[:1], dtype=float), *mocap)[0][0]
+
+
+def _robot_size(positions: np.ndarray) -> float:
+    """The largest side of the box around the origins of the moving bodies (m)."""
+    moving = positions[1:]
+    return float(np.max(moving.max(axis=0) - moving.min(axis=0))) if len(moving) else 0.0
+
+
+def _default_distance(size: float) -> float:
+    """How far the camera stands from a robot of ``size`` (m) unless told otherwise."""
+    return max(2.2 * size, 0.5)
+
+
 def eye_on_robot(model: mujoco.MjModel, trajectory: Trajectory, view: dict | None = None) -> dict:
     """A camera that frames the robot at the trajectory's first state, as the meshcat view does
     (``view``: :meth:`~course_lib.viz.meshcat_viz.MeshcatScene.frame_camera`'s ``target_body``,
-    ``distance`` and ``direction``): ``{"position", "look_target"}`` for :func:`episode_blueprint`."""
-    from .recording import body_poses
+    ``distance`` and ``direction``): ``{"position", "look_target"}`` for :func:`episode_blueprint`.
 
+    Without a ``distance`` the camera stands ``max(2.2 size, 0.5)`` m from the target, ``size``
+    being the largest side of the box around the bodies' origins; that is also the distance from
+    which the viewer follows a tracked body (see :func:`episode_blueprint`)."""
     view = view or {}
-    positions, _ = body_poses(model, np.asarray(trajectory.qpos[:1], dtype=float))
+    positions = _first_positions(model, trajectory)
     if view.get("target_body"):
         body = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, view["target_body"])
-        target = positions[0, body]
+        target = positions[body]
     else:
-        moving = positions[0, 1:]
+        moving = positions[1:]
         target = (moving.min(axis=0) + moving.max(axis=0)) / 2.0
         target = np.asarray(target)
-    size = float(np.max(positions[0, 1:].max(axis=0) - positions[0, 1:].min(axis=0)))
-    distance = float(view.get("distance") or max(2.2 * size, 0.5))
+    distance = float(view.get("distance") or _default_distance(_robot_size(positions)))
     direction = np.asarray(view.get("direction", (0.55, -1.0, 0.6)), dtype=float)
     return {"position": target + distance * direction / np.linalg.norm(direction), "look_target": target}
 
