@@ -3,6 +3,7 @@ what to do, and no traceback (tracebacks are for bugs)."""
 
 import importlib.util
 import os
+import pathlib
 import signal
 import socket
 import subprocess
@@ -324,3 +325,59 @@ def test_a_file_system_error_is_one_line(capsys, monkeypatch):
     monkeypatch.setattr(cli, "cmd_list", denied)
     code, err = cli_error(capsys, ["list"])
     assert_one_line(code, err, "cannot use /nowhere/run.png: Permission denied")
+
+
+def _children(pid: int) -> list[int]:
+    """Processes whose parent is ``pid`` (Linux's /proc)."""
+    found = []
+    for stat in pathlib.Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        if int(fields[1]) == pid:
+            found.append(int(stat.parent.name))
+    return found
+
+
+def _running(pid: int) -> bool:
+    """Is ``pid`` a live process (not gone, not a zombie waiting for its parent)?"""
+    try:
+        return pathlib.Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] != "Z"
+    except OSError:
+        return False
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not pathlib.Path("/proc/self/stat").exists(), reason="reads processes from Linux's /proc")
+def test_ctrl_c_in_a_terminal_stops_the_es_workers_without_their_tracebacks(tmp_path):
+    """A terminal's Ctrl-C reaches the whole process group, the evaluation workers included."""
+    run_dir = tmp_path / "run"
+    env = {k: v for k, v in os.environ.items() if k != "COURSE_SHORT"}
+    argv = ["train", "biped", "--seed", "0", "--workers", "2", "--run-dir", str(run_dir), "--no-progress"]
+    process = subprocess.Popen(
+        [sys.executable, "-m", "course_lib", *argv],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=env,
+        start_new_session=True,  # its own process group, as a terminal gives a command
+    )
+    try:
+        deadline = time.monotonic() + 120
+        while len(_children(process.pid)) < 2 and process.poll() is None and time.monotonic() < deadline:
+            time.sleep(0.5)
+        assert process.poll() is None, process.communicate()
+        time.sleep(5)  # the workers started and evaluating
+        workers = _children(process.pid)
+        os.killpg(process.pid, signal.SIGINT)
+        out, err = process.communicate(timeout=60)
+    finally:
+        if process.poll() is None:
+            os.killpg(process.pid, signal.SIGKILL)
+            process.communicate()
+    assert process.returncode == 130, err
+    assert "Traceback" not in out + err and "KeyboardInterrupt" not in err, err
+    assert len(err.strip().splitlines()) == 1 and err.startswith("interrupted"), err
+    time.sleep(1)
+    assert len(workers) >= 2 and not [pid for pid in workers if _running(pid)]  # none left behind

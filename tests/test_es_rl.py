@@ -415,7 +415,10 @@ def test_in_process_evaluator_takes_any_callable():
     assert pickle.loads(pickle.dumps(ref))[0][1].observations.shape == (30, 3)
 
 
-def test_worker_that_cannot_start_reports_instead_of_hanging():
+def test_worker_that_cannot_start_reports_instead_of_hanging(tmp_path):
+    import pickle
+    import signal
+
     import cloudpickle
 
     from course_lib.training import parallel
@@ -424,7 +427,13 @@ def test_worker_that_cannot_start_reports_instead_of_hanging():
         raise OSError("no display")
 
     actor = parallel._actor_bytes(parallel.actor_copy(tiny_agent().actor))
-    parallel._init_worker(cloudpickle.dumps(no_env), actor, 10)  # what a pool worker runs first
+    setup = tmp_path / "setup.pkl"
+    setup.write_bytes(pickle.dumps((cloudpickle.dumps(no_env), actor, 10)))
+    handler = signal.getsignal(signal.SIGINT)
+    try:
+        parallel._init_worker(str(setup))  # what a pool worker runs first
+    finally:
+        signal.signal(signal.SIGINT, handler)  # a worker ignores Ctrl-C; this process does not
     with pytest.raises(RuntimeError, match="no display"):
         parallel._run_task((np.zeros(3), [0]))
 

@@ -186,7 +186,7 @@ class ESTD3(TD3):
             n_tasks=opts.population_size + 1,
             address=opts.ray_address,
         )
-        try:
+        with evaluator:  # closed on leaving; on an error or Ctrl-C its queued work is dropped
             while self.search.generation < opts.max_generations and self.num_timesteps < total_timesteps:
                 callback.on_rollout_start()
                 record = self.run_generation(evaluator)  # noqa: F841  (callbacks read it from locals)
@@ -195,8 +195,6 @@ class ESTD3(TD3):
                 self.logger.dump(step=self.num_timesteps)
                 if not go_on:
                     break
-        finally:
-            evaluator.close()
         callback.on_training_end()
         return self
 
