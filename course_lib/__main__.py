@@ -363,6 +363,7 @@ def cmd_train(args) -> int:
             "wall_time_this_run_s": round(wall, 1),
             "stop_reason": result.stop_reason,
             "versions": library_versions(),
+            "portable_floats": os.environ.get("MKL_CBWR", "").upper() == "COMPATIBLE",
             "evaluation": report,
             "bar": lesson.bar.description,
             "trained_on": time.strftime("%Y-%m-%d"),
@@ -439,6 +440,13 @@ def build_parser() -> argparse.ArgumentParser:
             "--threads",
             type=_whole_number(1, MAX_THREADS),
             help="torch threads (default: $COURSE_TORCH_THREADS, else 1, the fastest for these small networks)",
+        )
+        p.add_argument(
+            "--portable-floats",
+            action="store_true",
+            default=None,
+            help="the same numbers on every x86 CPU, Intel or AMD (MKL_CBWR=COMPATIBLE; updates 1.2-2.4x slower); "
+            "default: $COURSE_PORTABLE_FLOATS",
         )
 
     p = sub.add_parser("train", help="train a lesson's agent (checkpoints under runs/)")
@@ -568,8 +576,8 @@ def _run(args) -> int:
     from .torch_setup import configure_torch
 
     try:
-        configure_torch(getattr(args, "threads", None))
-    except ValueError as exc:  # a bad $COURSE_TORCH_THREADS (--threads itself is checked by the parser)
+        configure_torch(getattr(args, "threads", None), portable_floats=getattr(args, "portable_floats", None))
+    except ValueError as exc:  # a bad $COURSE_TORCH_THREADS or $COURSE_PORTABLE_FLOATS (the options are checked by the parser)
         raise SystemExit(f"error: {exc}") from None
     import course_lib  # noqa: F401  (registers the environments)
     from course_lib.training import CheckpointError

@@ -1,16 +1,51 @@
 """How the course runs torch: one call, :func:`configure_torch`, made by the CLI, the notebooks,
-the test setup and the ES worker processes (importing ``course_lib`` changes nothing in torch)."""
+the test setup and the ES worker processes (importing ``course_lib`` changes nothing in torch).
+
+**Portable floats.** Torch's matrix products run in MKL, which picks its code path by the CPU:
+the same seed's training then differs between an Intel and an AMD machine in the last digits
+from the first updates on (an AMD EPYC gave -126.13943654438481 where an Intel Xeon gave
+-126.13943684240803 for the same TD3 episode), and the difference grows over a long run. MKL's
+conditional numerical reproducibility mode ``MKL_CBWR=COMPATIBLE`` takes one code path on every
+x86 CPU: both machines gave -126.13943645497784 for that episode. It costs speed: 1.2 to 2.4
+times the time per gradient update (``benchmarks/portable_floats.py``), so it is not the
+default; ``portable_floats=True`` (or ``COURSE_PORTABLE_FLOATS=1``, or the CLI's
+``--portable-floats``) turns it on. MKL reads the setting once, at its first use: it must be
+chosen before the first matrix product of the process, which :func:`configure_torch` (the first
+thing the CLI and the notebooks do with torch) is.
+"""
 
 from __future__ import annotations
 
 import os
 
-__all__ = ["configure_torch", "environment_threads", "MAX_THREADS", "THREADS_VARIABLE"]
+__all__ = [
+    "configure_torch",
+    "environment_portable_floats",
+    "environment_threads",
+    "MAX_THREADS",
+    "PORTABLE_VARIABLE",
+    "THREADS_VARIABLE",
+]
 
 #: The environment variable that chooses the torch thread count when ``threads`` is not given.
 THREADS_VARIABLE = "COURSE_TORCH_THREADS"
 #: The most threads asked of torch (its thread pools crash at some ten thousand).
 MAX_THREADS = 1024
+#: The environment variable that turns portable floats on when ``portable_floats`` is not given.
+PORTABLE_VARIABLE = "COURSE_PORTABLE_FLOATS"
+#: MKL's setting for one code path on every x86 CPU, and the variable MKL reads it from.
+MKL_PORTABLE, MKL_VARIABLE = "COMPATIBLE", "MKL_CBWR"
+
+
+def environment_portable_floats() -> bool:
+    """Does ``$COURSE_PORTABLE_FLOATS`` ask for portable floats? (``1``/``true``/``yes``/``on``,
+    or ``0``/``false``/``no``/``off``/unset); :class:`ValueError` for anything else."""
+    raw = os.environ.get(PORTABLE_VARIABLE, "").strip().lower()
+    if raw in ("", "0", "false", "no", "off"):
+        return False
+    if raw in ("1", "true", "yes", "on"):
+        return True
+    raise ValueError(f"{PORTABLE_VARIABLE}={raw!r} is neither on nor off: set it to 1 or 0, or unset it.")
 
 
 def environment_threads() -> int:
@@ -34,8 +69,9 @@ def environment_threads() -> int:
     return threads
 
 
-def configure_torch(threads: int | None = None, flush_denormal: bool = True) -> int:
-    """Set torch's CPU thread count and its handling of subnormal floats; returns the thread count.
+def configure_torch(threads: int | None = None, flush_denormal: bool = True, portable_floats: bool | None = None) -> int:
+    """Set torch's CPU thread count, its handling of subnormal floats and, if asked, portable
+    floats; returns the thread count.
 
     * ``threads``: torch's intra-op threads; by default ``$COURSE_TORCH_THREADS``, else 1
       (:func:`environment_threads`, the one place that reads the variable). The
@@ -44,7 +80,22 @@ def configure_torch(threads: int | None = None, flush_denormal: bool = True) -> 
     * ``flush_denormal``: count subnormal floats (below 1.2e-38) as zero. Weight decay (the
       biped's L2 regularisation) drives unused weights into that range, where the CPU's float
       arithmetic is many times slower (a biped critic's forward pass took 83 ms instead of 6 ms).
+    * ``portable_floats``: the same floats on every x86 CPU, at a cost in speed (see the module
+      docstring); by default ``$COURSE_PORTABLE_FLOATS``. It sets ``MKL_CBWR=COMPATIBLE`` for
+      this process and the processes it starts, and has an effect only before the process's
+      first matrix product. A ``MKL_CBWR`` set by the user is kept; one that contradicts
+      ``portable_floats=True`` is a :class:`ValueError`.
     """
+    if portable_floats is None:
+        portable_floats = environment_portable_floats()
+    if portable_floats:
+        current = os.environ.get(MKL_VARIABLE)
+        if current is None:
+            os.environ[MKL_VARIABLE] = MKL_PORTABLE
+        elif current.strip().upper() != MKL_PORTABLE:
+            raise ValueError(
+                f"Portable floats need {MKL_VARIABLE}={MKL_PORTABLE}, but {MKL_VARIABLE}={current!r} is set: unset it."
+            )
     if threads is None:
         threads = environment_threads()
     if int(threads) < 1:

@@ -1,5 +1,6 @@
 """configure_torch: the one place that sets torch's threads and subnormal handling."""
 
+import os
 import subprocess
 import sys
 
@@ -35,3 +36,23 @@ def test_bad_thread_counts_are_refused(monkeypatch):
         configure_torch()
     with pytest.raises(ValueError, match="at least one thread"):
         configure_torch(0)
+
+
+def test_portable_floats_are_asked_for_by_argument_or_variable(monkeypatch):
+    from course_lib.torch_setup import environment_portable_floats
+
+    monkeypatch.delenv("MKL_CBWR", raising=False)
+    for raw, on in (("", False), ("0", False), ("off", False), ("1", True), ("Yes", True)):
+        monkeypatch.setenv("COURSE_PORTABLE_FLOATS", raw)
+        assert environment_portable_floats() is on
+    monkeypatch.setenv("COURSE_PORTABLE_FLOATS", "maybe")
+    with pytest.raises(ValueError, match="COURSE_PORTABLE_FLOATS='maybe'.*1 or 0"):
+        configure_torch(1)
+    monkeypatch.delenv("COURSE_PORTABLE_FLOATS")
+    configure_torch(1)
+    assert "MKL_CBWR" not in os.environ  # not the default: it costs speed
+    configure_torch(1, portable_floats=True)
+    assert os.environ["MKL_CBWR"] == "COMPATIBLE"  # for this process's MKL and those it starts
+    monkeypatch.setenv("MKL_CBWR", "AVX2")
+    with pytest.raises(ValueError, match="MKL_CBWR='AVX2' is set"):
+        configure_torch(1, portable_floats=True)

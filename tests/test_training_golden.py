@@ -34,6 +34,7 @@ import json
 import math
 import os
 import pathlib
+import subprocess
 import sys
 
 import gymnasium as gym
@@ -301,6 +302,26 @@ def full_mode(monkeypatch):
 def test_seeded_training_gives_the_recorded_numbers(name, tmp_path):
     golden = json.loads(GOLDEN.read_text())
     _assert_close(_run(name, tmp_path), golden[name], name)
+
+
+#: The TD3 run's episode rewards with portable floats (MKL_CBWR=COMPATIBLE), the same to the
+#: last bit on an Intel Xeon and an AMD EPYC (the second: -126.13943684240803 on the Xeon and
+#: -126.13943654438481 on the EPYC without them).
+PORTABLE_TD3_REWARDS = [-396.06255888938904, -126.13943645497784, -508.6903133392334]
+
+
+def test_portable_floats_give_one_answer_on_every_x86_cpu():
+    """A fresh process (MKL reads its setting once) with COURSE_PORTABLE_FLOATS=1."""
+    code = (
+        "import json, os, sys; sys.path.insert(0, 'tests'); os.environ.pop('COURSE_SHORT', None)\n"
+        "import course_lib; course_lib.configure_torch(1)\n"
+        "import test_training_golden as g; print(json.dumps(g.run_td3()['episode_rewards']))"
+    )
+    env = {**os.environ, "COURSE_PORTABLE_FLOATS": "1"}
+    env.pop("MKL_CBWR", None)
+    root = pathlib.Path(__file__).resolve().parent.parent
+    out = subprocess.run([sys.executable, "-c", code], env=env, cwd=root, capture_output=True, text=True, check=True).stdout
+    assert json.loads(out.strip().splitlines()[-1]) == PORTABLE_TD3_REWARDS
 
 
 def test_the_tolerance_sees_a_small_real_change(monkeypatch):

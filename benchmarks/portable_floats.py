@@ -1,0 +1,80 @@
+"""What portable floats cost: SB3 gradient updates of each lesson's agent with MKL's default code
+path against ``MKL_CBWR=COMPATIBLE`` (the code path that gives the same floats on Intel and AMD
+CPUs; see ``course_lib.torch_setup``).
+
+MKL reads ``MKL_CBWR`` when it starts, so each setting runs in a process of its own; the two
+alternate over the rounds so that other work on the machine slows both alike, and each counts
+its fastest round. Prints, per lesson, milliseconds per update (``agent.train``) and the ratio::
+
+    python benchmarks/portable_floats.py            # every lesson, about two minutes
+    python benchmarks/portable_floats.py --lessons quadruped ball_balance --rounds 5
+
+A report, not a test: nothing is asserted about the speeds.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+
+#: Gradient updates timed per round (after as many untimed ones).
+UPDATES = 30
+
+
+def measure(lesson_name: str) -> float:
+    """Seconds per gradient update of ``lesson_name``'s agent, in this process (one torch thread)."""
+    import time
+
+    import course_lib
+    from course_lib.agents.builders import agent_algorithm, build_agent
+
+    course_lib.configure_torch(1)
+    lesson = course_lib.get_lesson(lesson_name)
+    env = lesson.make_env()
+    agent = build_agent(agent_algorithm(lesson.algorithm), env, config=lesson.load_config(), seed=0)
+    agent.learn(total_timesteps=agent.learning_starts + agent.batch_size + 1, log_interval=None)  # fill the buffer
+    agent.train(gradient_steps=UPDATES, batch_size=agent.batch_size)  # untimed: first calls allocate
+    t0 = time.perf_counter()
+    agent.train(gradient_steps=UPDATES, batch_size=agent.batch_size)
+    return (time.perf_counter() - t0) / UPDATES
+
+
+def _child(lesson_name: str, setting: str | None) -> float:
+    env = {**os.environ, "COURSE_SHORT": ""}
+    env.pop("MKL_CBWR", None)
+    if setting:
+        env["MKL_CBWR"] = setting
+    out = subprocess.run(
+        [sys.executable, __file__, "--child", lesson_name], env=env, capture_output=True, text=True, check=True
+    ).stdout
+    return float(json.loads(out.strip().splitlines()[-1])["seconds_per_update"])
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--lessons", nargs="+", metavar="NAME", help="only these lessons (default: all)")
+    p.add_argument("--rounds", type=int, default=3, help="rounds per setting; the fastest counts (default 3)")
+    p.add_argument("--child", metavar="NAME", help=argparse.SUPPRESS)
+    args = p.parse_args(argv)
+    if args.child:
+        print(json.dumps({"seconds_per_update": measure(args.child)}))
+        return 0
+    from course_lib.lessons import LESSONS
+
+    names = args.lessons or list(LESSONS)
+    print(f"{'lesson':<22} {'default ms':>11} {'COMPATIBLE ms':>14} {'ratio':>6}")
+    for name in names:
+        best = {None: float("inf"), "COMPATIBLE": float("inf")}
+        for _ in range(args.rounds):
+            for setting in best:
+                best[setting] = min(best[setting], _child(name, setting))
+        default, portable = best[None] * 1e3, best["COMPATIBLE"] * 1e3
+        print(f"{name:<22} {default:>11.2f} {portable:>14.2f} {portable / default:>6.2f}", flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
