@@ -51,7 +51,7 @@ def recorded(env):
 
 def expected_series() -> set[str]:
     names = {f"obs/{n}" for n in bb.OBSERVATION_NAMES} | {"action/tau6", "action/tau7"}
-    names |= {"reward/R_ball", "reward/R_plate", "reward/R_control", "reward/total"}
+    names |= {"reward/ball_reward", "reward/plate_penalty", "reward/control_penalty", "reward/total"}
     return names | {"plate/roll", "plate/pitch", "plate/yaw", "ball/x", "ball/y"}
 
 
@@ -76,11 +76,18 @@ def test_record_episode_lengths_and_series(env, recorded):
     for i, name in enumerate(bb.OBSERVATION_NAMES):
         np.testing.assert_allclose(traj.series[f"obs/{name}"], run["obs"][:, i], rtol=1e-6)
     # what step k did sits on row k + 1 (with the state it led to); row 0 has nothing yet
-    for name in ("action/tau6", "reward/R_ball", "reward/total"):
+    for name in ("action/tau6", "reward/ball_reward", "reward/total"):
         assert np.isnan(traj.series[name][0])
     np.testing.assert_allclose(traj.series["action/tau7"][1:], run["action"][:, 1])
     np.testing.assert_allclose(traj.series["reward/total"][1:], run["reward"])
-    np.testing.assert_allclose(traj.series["reward/R_plate"][1:], run["R_plate"])
+    np.testing.assert_allclose(traj.series["reward/plate_penalty"][1:], run["plate_penalty"])
+    # the recorded terms are the env's signed ones and sum to the reward; the formula's magnitudes sit beside them
+    assert bb.REWARD_TERMS == bb.BALL_BALANCE.reward_terms == env.unwrapped.REWARD_TERMS
+    terms = sum(traj.series[f"reward/{term}"][1:] for term in bb.REWARD_TERMS)
+    np.testing.assert_allclose(terms, traj.series["reward/total"][1:], rtol=0, atol=1e-9)
+    np.testing.assert_allclose(run["R_ball"], run["ball_reward"], rtol=0, atol=0)
+    np.testing.assert_allclose(run["R_plate"], -run["plate_penalty"], rtol=0, atol=0)
+    np.testing.assert_allclose(run["R_control"], -run["control_penalty"], rtol=0, atol=0)
 
 
 def test_ball_path_is_the_ball_in_the_world(env, recorded):
@@ -186,11 +193,16 @@ def test_plot_reward_terms(recorded):
     run, _ = recorded
     fig = plots.plot_reward_terms(run)
     top, bottom = fig.axes
-    labels = [line.get_label() for line in [*top.lines, *bottom.lines]]
-    for term in ("R_ball", "reward R", "R_plate", "R_control"):
-        assert any(label.startswith(term) for label in labels), term
-    for line in [*top.lines, *bottom.lines]:
-        assert len(line.get_xdata()) == run["steps"]
+    for ax in (top, bottom):  # the signed terms and the reward, the bottom zoomed in on the penalties
+        lines = {line.get_gid(): line for line in ax.lines if line.get_gid()}
+        assert set(lines) == {*bb.REWARD_TERMS, "reward"}
+        assert all(len(line.get_xdata()) == run["steps"] for line in lines.values())
+        drawn = sum(np.asarray(lines[term].get_ydata()) for term in bb.REWARD_TERMS)
+        np.testing.assert_allclose(drawn, lines["reward"].get_ydata(), rtol=0, atol=1e-9)
+        np.testing.assert_allclose(lines["control_penalty"].get_ydata(), -run["R_control"])
+    labels = {line.get_gid(): line.get_label() for line in top.lines if line.get_gid() in bb.REWARD_TERMS}
+    assert all(labels[term].startswith(term) for term in bb.REWARD_TERMS)
+    assert bottom.get_ylim()[1] < 0.5 < top.get_ylim()[1]
     matplotlib.pyplot.close("all")
 
 

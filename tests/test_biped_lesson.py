@@ -123,7 +123,11 @@ def test_plots_return_figures(recorded):
     fig = plot_cumulative_reward(run)
     (total,) = [line for line in fig.axes[0].get_lines() if line.get_gid() == "return"]
     assert total.get_ydata()[-1] == pytest.approx(run["return"])
+    terms = {line.get_gid(): np.asarray(line.get_ydata()) for line in fig.axes[0].get_lines() if line.get_gid() != "return"}
+    assert set(terms) - {None} == set(biped.REWARD_TERMS)  # every term, the course's included
+    np.testing.assert_allclose(sum(terms[t] for t in biped.REWARD_TERMS), total.get_ydata(), rtol=0, atol=1e-9)
     plt.close(fig)
+    assert biped.BIPED.plot_run is biped.plot_run
     with pytest.raises(TypeError):
         plot_learning_curves({"bad": object()})
 

@@ -116,6 +116,13 @@ def test_plots_return_figures(recorded, env):
             assert isinstance(fig, matplotlib.figure.Figure)
             assert fig.axes and fig.axes[0].get_title()
             plt.close(fig)
+    fig = plot_reward_breakdown(zero)  # every term, the course's fall penalty among them, adds up to the reward
+    for ax, total in zip(fig.axes, ("reward", "return"), strict=True):
+        lines = {line.get_gid(): np.asarray(line.get_ydata()) for line in ax.get_lines() if line.get_gid()}
+        assert set(lines) == {*quadruped.REWARD_TERMS, total}
+        np.testing.assert_allclose(sum(lines[t] for t in quadruped.REWARD_TERMS), lines[total], rtol=0, atol=1e-9)
+    assert zero["fell"] and fig.axes[0].get_lines()[quadruped.REWARD_TERMS.index("fall_penalty")].get_ydata()[-1] < 0
+    plt.close(fig)
     fig = plot_gait(run)
     assert len(fig.axes) == 5
     hips = [line.get_gid() for line in fig.axes[3].get_lines()]

@@ -1,10 +1,11 @@
 # ES-TD3 (evolution strategy + TD3, after CEM-RL), keyed by env id.
 # `agent`, `gradient_threshold` and `networks` build the TD3 agent (build_agent("td3", env, config=...));
 # `es` holds the evolution-strategy options (ESTrainingOptions.from_dict). Noise values are in
-# action units, as in td3.yaml.
+# action units, as in td3.yaml. How the biped's were chosen, and what else was tried:
+# models/biped/README.md.
 #
-# Pendulum-v1: the quick demonstration (and the test suite's learning check). Small networks and
-# population; the TD3 actor learns within about ten generations and pulls the elite.
+# Pendulum-v1: the quick demonstration (and the test suite's learning check): small networks and
+# population.
 Pendulum-v1:
   agent:
     learning_rate: 1.0e-3        # actor and critics, CEM-RL's reference value
@@ -23,7 +24,7 @@ Pendulum-v1:
   es:
     population_size: 6
     percentage_elite_size: 50
-    max_generations: 10
+    max_generations: 10          # the TD3 actor learns within about ten and pulls the elite
     max_steps_per_episode: 200
     train_epochs: 60
     evaluations_per_individual: 1
@@ -35,9 +36,8 @@ Pendulum-v1:
     stop_training_value: -200.0
     returned_policy: BestPolicy
 
-# BipedWalk-v0: the lesson (the original's options: population 25, elite 50 %, 50 train epochs,
-# weighted mixing, initial standard deviations 0.25, stop at a generation reward of 250, best
-# policy returned). The TD3 agent is the original's (its createTD3Agent / createNetworks helpers).
+# BipedWalk-v0: the lesson. The TD3 agent is the original's (its createTD3Agent / createNetworks
+# helpers), and so are the ES options marked so.
 course_lib/BipedWalk-v0:
   agent:
     learning_rate: 1.0e-3        # actor and critics, as in the original
@@ -61,35 +61,26 @@ course_lib/BipedWalk-v0:
     critic: {observation: [400, 300], action: [300], joint: [], merge: add}
     output_init: 5.0e-3          # last layers drawn in +/-5e-3, as the original's networks
   es:
-    population_size: 25
-    percentage_elite_size: 50
+    population_size: 25          # as in the original
+    percentage_elite_size: 50    # as in the original
     max_generations: 2000
-    max_steps_per_episode: 400
-    train_epochs: 50
+    max_steps_per_episode: 400   # the env's 10 s
+    train_epochs: 50             # as in the original
     evaluations_per_individual: 1
-    population_update_method: WeightedMixing
-    initial_standard_deviation: 0.25
-    initial_standard_deviation_bias: 0.25
+    population_update_method: WeightedMixing   # as in the original
+    initial_standard_deviation: 0.25           # as in the original
+    initial_standard_deviation_bias: 0.25      # as in the original
     score_averaging_window_length: 10
-    stop_training_criteria: GenerationReward
+    stop_training_criteria: GenerationReward   # as in the original: a generation reward of 250
     stop_training_value: 250.0
-    returned_policy: BestPolicy
+    returned_policy: BestPolicy  # as in the original
     parallel_backend: processes
     num_workers: 2
-  # With --init-from (a warm start from an agent that already walks): a narrow search
-  # distribution (std 0.01, and a variance floor of 1e-4 instead of 1e-3, whose std of 0.03
-  # already makes most actors near the walking one fall), so that the population starts near
-  # the walking actor instead of scattering it. Each actor's fitness is its mean over 2 episodes
-  # of 30 s (the env's 10 s limit lengthened for the search only): an actor that falls 1 time in
-  # 100 within 10 s is rarely caught by 10 s episodes, and falls about 3 times as often within 30 s,
-  # so selection can see safety. The TD3 updates stay those of one 10 s episode per actor (41
-  # mini-batches an epoch). The distribution mean is returned, the policy a whole elite agrees
-  # on, rather than the luckiest single episode.
-  warm_start_es:
-    initial_standard_deviation: 0.01
+  warm_start_es:                 # with --init-from (from an agent that already walks): these replace those of `es`
+    initial_standard_deviation: 0.01         # a narrow search, near the walking actor
     initial_standard_deviation_bias: 0.01
-    damping: 1.0e-4
-    evaluations_per_individual: 2
-    max_steps_per_episode: 1200
-    gradient_steps_per_epoch: 41
-    returned_policy: MeanPolicy
+    damping: 1.0e-4              # the variance floor it starts from (1e-3 by default)
+    evaluations_per_individual: 2  # episodes each actor is scored over (its fitness: their mean)
+    max_steps_per_episode: 1200  # 30 s episodes for the search (the env's 10 s lengthened; the bar keeps 10 s)
+    gradient_steps_per_epoch: 41   # mini-batches an epoch: what one 10 s episode per actor fills
+    returned_policy: MeanPolicy  # the distribution's mean

@@ -28,15 +28,14 @@ course_lib/KinovaBallBalance-v0:
     evaluation_frequency: 10      # the original evaluates every 100 episodes; 10 finds the bar sooner
     num_episodes: 5
 
-# Lesson 1's second agent (lesson ball_balance_robust): the same SAC on a new ball at every reset.
-# The ball's radius (observation 20) and mass (21) are inputs of 0.014-0.026 m and 0.0011-0.0068 kg,
-# too small beside the other inputs for the networks to tell balls apart; divided by the nominal
-# ball's they read about 1, and the agent can hold a heavy ball differently from a light one.
+# Lesson 1's second agent (lesson ball_balance_robust): the same SAC on a new ball at every reset,
+# its networks fed the ball's radius and mass divided by the nominal ball's (why:
+# models/kinova_gen3/README.md, "Other balls").
 ball_balance_robust:
   agent: *ball_agent
   gradient_threshold: 1.0
   networks:
     <<: *ball_networks
-    observation_divisor: {20: 0.02, 21: 0.0027}   # ball radius / 20 mm, ball mass / 2.7 g
+    observation_divisor: {20: 0.02, 21: 0.0027}   # ball radius / 20 mm, ball mass / 2.7 g: inputs of about 1
   training: *ball_training
   evaluator: *ball_evaluator

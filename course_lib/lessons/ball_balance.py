@@ -25,6 +25,7 @@ __all__ = [
     "plot_run",
     "record_episode",
     "reset_positions",
+    "REWARD_MAGNITUDES",
     "REWARD_TERMS",
     "ROBUST_BALLS",
     "robustness_table",
@@ -46,7 +47,12 @@ OBSERVATION_NAMES = (
 )  # fmt: skip
 _PREVIOUS_TORQUES = slice(18, 20)  # tau6_prev, tau7_prev in the observation
 ACTION_NAMES = ("tau6", "tau7")  # normalised torques of joints 6 (wrist) and 7 (hand)
-REWARD_TERMS = ("R_ball", "R_plate", "R_control")
+#: The reward's terms in ``info``, with their signs (they sum to the reward): ``ball_reward``
+#: (``R_ball``), ``plate_penalty`` (``-R_plate``) and ``control_penalty`` (``-R_control``).
+REWARD_TERMS = KinovaBallBalanceEnv.REWARD_TERMS
+#: The magnitudes of the env's formula ``R = R_ball - R_plate - R_control`` (all >= 0), also in
+#: ``info``: :func:`simulate` records them beside the terms, to read, not to add up.
+REWARD_MAGNITUDES = ("R_ball", "R_plate", "R_control")
 
 
 def make_env(**kwargs) -> gym.Env:
@@ -58,14 +64,18 @@ def simulate(
     agent, env: gym.Env | None = None, seed: int | None = 0, ball_position=None, record_qpos: bool = False, joint_angles=None
 ) -> dict:
     """One greedy episode. Returns arrays over steps: ``t``, ``obs``, ``action``, ``reward``,
-    the reward terms, ``ball_xy`` (ball position on the plate, m), ``plate_angles``; plus
-    ``return``, ``steps``, ``fell`` (the ball left the plate) and, if asked, ``qpos``.
+    each of :data:`REWARD_TERMS` (signed: they sum to ``reward``, step by step) and of
+    :data:`REWARD_MAGNITUDES` (the formula's ``R_ball``, ``R_plate``, ``R_control``, all >= 0),
+    ``ball_xy`` (ball position on the plate, m), ``plate_angles``; plus ``return``, ``steps``,
+    ``fell`` (the ball left the plate) and, if asked, ``qpos``. Rows of ``t``, ``obs``,
+    ``ball_xy``, ``plate_angles`` and ``qpos`` are states (the reset's first), the others steps.
     ``ball_position`` and ``joint_angles`` (joints 6 and 7, rad) replace the reset's draws."""
     env = env or make_env()
     options = {k: v for k, v in (("ball_position", ball_position), ("joint_angles", joint_angles)) if v is not None} or None
     obs, info = env.reset(seed=seed, options=options)
     u = env.unwrapped
-    rec = {k: [] for k in ("t", "obs", "action", "reward", "R_ball", "R_plate", "R_control", "ball_xy", "plate_angles", "qpos")}
+    recorded = ("t", "obs", "action", "reward", *REWARD_TERMS, *REWARD_MAGNITUDES, "ball_xy", "plate_angles", "qpos")
+    rec = {k: [] for k in recorded}
     rec["t"].append(info["time"]), rec["obs"].append(obs), rec["ball_xy"].append(info["ball_position"])
     rec["plate_angles"].append(info["plate_angles"])
     if record_qpos:
@@ -83,7 +93,7 @@ def simulate(
         ):
             rec[key].append(value)
         rec["plate_angles"].append(info["plate_angles"])
-        for term in ("R_ball", "R_plate", "R_control"):
+        for term in (*REWARD_TERMS, *REWARD_MAGNITUDES):
             rec[term].append(info[term])
         if record_qpos:
             rec["qpos"].append(u.data.qpos.copy())
@@ -239,11 +249,13 @@ def trajectory_of(run: dict, model):
 
     Row 0 is the state after the reset, row ``k + 1`` the state after step ``k``. Series:
     ``obs/<name>`` for each of the 22 observations (:data:`OBSERVATION_NAMES`),
-    ``action/tau6``, ``action/tau7`` (normalised), ``reward/R_ball``, ``reward/R_plate``,
-    ``reward/R_control``, ``reward/total``, ``plate/roll``, ``plate/pitch``, ``plate/yaw``
-    (rad), ``ball/x``, ``ball/y`` (m, on the plate). What step ``k`` did (its action, its reward)
-    is stored on row ``k + 1``, with the state it led to; row 0 holds NaN there. Path ``ball``:
-    the ball's centre in the world frame, one point per row.
+    ``action/tau6``, ``action/tau7`` (normalised), ``reward/<term>`` for each of
+    :data:`REWARD_TERMS` (``reward/ball_reward``, ``reward/plate_penalty``,
+    ``reward/control_penalty``, signed: they sum to ``reward/total``), ``reward/total``,
+    ``plate/roll``, ``plate/pitch``, ``plate/yaw`` (rad), ``ball/x``, ``ball/y`` (m, on the
+    plate). What step ``k`` did (its action, its reward) is stored on row ``k + 1``, with the
+    state it led to; row 0 holds NaN there. Path ``ball``: the ball's centre in the world frame,
+    one point per row.
     """
     from ..viz.recording import Trajectory
 

@@ -266,10 +266,12 @@ def compare_at_budget(curves: dict, budget: int | None = None) -> dict:
 
 
 def plot_run(run: dict):
-    """The lesson's figure of one :func:`simulate` episode: the cumulative reward and its terms."""
-    from ..viz.plots import plot_cumulative_reward
+    """The lesson's figure of one :func:`simulate` episode: the return so far and the running sum
+    of every signed reward term, the course's included, which add up to it
+    (:func:`~course_lib.viz.plots.plot_reward_sum`'s cumulative view of :data:`REWARD_TERMS`)."""
+    from ..viz.plots import plot_reward_sum
 
-    return plot_cumulative_reward(run)
+    return plot_reward_sum(run, REWARD_TERMS, view="cumulative")
 
 
 def baseline(env_steps: int):

@@ -35,19 +35,24 @@ def make_env(**kwargs) -> gym.Env:
 
 def simulate(agent, env: gym.Env | None = None, seed: int | None = 0, deterministic: bool = True) -> dict:
     """One closed-loop episode; returns arrays ``t``, ``h`` (level), ``v`` (voltage), ``reward``,
-    ``xmin``, ``xmax`` and the requirement ``metrics`` (a dict).
+    each of the env's ``REWARD_TERMS`` (its one term, ``reward_penalty``: the reward itself),
+    ``xmin``, ``xmax``, ``return`` and the requirement ``metrics`` (a dict). ``t`` and ``h`` hold
+    one entry per state (the reset's first), the others one per step.
 
     ``agent`` is anything with SB3's ``predict(obs, deterministic=...)``.
     """
     env = env or make_env()
     obs, info = env.reset(seed=seed)
     t, h, v, r, lo, hi = [info["t"]], [info["h"]], [], [], [], []
+    terms = {term: [] for term in env.unwrapped.REWARD_TERMS}
     done = False
     while not done:
         action, _ = agent.predict(obs, deterministic=deterministic)
         obs, reward, terminated, truncated, info = env.step(action)
         t.append(info["t"]), h.append(info["h"]), v.append(info["voltage"]), r.append(reward)
         lo.append(info.get("xmin", -np.inf)), hi.append(info.get("xmax", np.inf))
+        for term, values in terms.items():
+            values.append(info[term])
         done = terminated or truncated
     spec = watertank_requirement(env.unwrapped.h0, env.unwrapped.hf)
     t_arr, h_arr = np.array(t), np.array(h)
@@ -55,7 +60,8 @@ def simulate(agent, env: gym.Env | None = None, seed: int | None = 0, determinis
         "t": t_arr,
         "h": h_arr,
         "v": np.array(v),
-        "reward": np.array(r),
+        "reward": np.array(r, dtype=float),
+        **{term: np.array(values, dtype=float) for term, values in terms.items()},
         "xmin": np.array(lo),
         "xmax": np.array(hi),
         "return": float(np.sum(r)),
@@ -151,7 +157,7 @@ WATERTANK = Lesson(
     plot_run=plot_run,
     observation_names=OBSERVATION_NAMES,
     action_names=("voltage",),
-    reward_terms=("reward_penalty",),  # the generated reward (<= 0): outside the requirement's band
+    reward_terms=WaterTankEnv.REWARD_TERMS,  # reward_penalty, the generated reward (<= 0): outside the requirement's band
     training_minutes=(2, 4),
 )
 LESSON_RECORDS = (WATERTANK,)

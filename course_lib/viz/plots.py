@@ -8,7 +8,10 @@ __all__ = [
     "plot_training",
     "plot_step_response",
     "plot_ball_path",
+    "plot_reward_sum",
     "plot_reward_terms",
+    "reward_terms_of",
+    "REWARD_SUM_TOLERANCE",
     "plot_joint_signals",
     "plot_drop_test",
     "plot_losses",
@@ -159,25 +162,182 @@ def _two_rows(sharex: bool = True):
     return plt.subplots(2, 1, figsize=(8, 5), sharex=sharex, constrained_layout=True)
 
 
-def plot_reward_terms(run: dict, title: str | None = None):
-    """The reward of each step and its terms over time: ``R = R_ball - R_plate - R_control``.
+# ----------------------------------------------------------------------------------------------
+# The reward and its signed terms (every lesson)
+# ----------------------------------------------------------------------------------------------
 
-    Top: the reward and ``R_ball``; bottom: the two penalties, which are much smaller. ``run`` is
-    a recorded episode with ``t``, ``reward``, ``R_ball``, ``R_plate`` and ``R_control``.
+#: The terms' colours, in the order of the env's ``REWARD_TERMS`` (the reward itself is black).
+_TERM_COLOURS = (
+    "tab:green",
+    "tab:blue",
+    "tab:orange",
+    "tab:red",
+    "tab:purple",
+    "tab:brown",
+    "tab:pink",
+    "tab:olive",
+    "tab:cyan",
+    "tab:gray",
+)
+#: How far (relative to the largest reward, at least 1) the drawn terms may sum off the drawn reward.
+REWARD_SUM_TOLERANCE = 1e-9
+
+
+def _check_sum(parts: dict, total, what: str) -> None:
+    """``ValueError`` unless the arrays of ``parts`` add up to ``total``, element by element, within
+    :data:`REWARD_SUM_TOLERANCE` of the largest ``|total|`` (at least 1); ``what`` names them."""
+    total = np.asarray(total, dtype=float)
+    summed = np.zeros_like(total)
+    for values in parts.values():
+        summed = summed + np.asarray(values, dtype=float)  # in the terms' order, as the envs add them
+    gap = np.abs(summed - total)
+    scale = max(1.0, float(np.max(np.abs(total), initial=0.0)))
+    if gap.size and not np.all(gap <= REWARD_SUM_TOLERANCE * scale):
+        k = int(np.argmax(gap))
+        raise ValueError(
+            f"{what}: the terms {', '.join(parts)} do not sum to the reward (off by {gap[k]:.3g} at step {k}): "
+            "a term of the reward is missing; pass all of the env's REWARD_TERMS."
+        )
+
+
+def reward_terms_of(run: dict, terms) -> dict[str, np.ndarray]:
+    """Each of ``terms`` in a recorded episode, one float per step, checked to sum to its reward.
+
+    ``run`` holds ``reward`` and each of ``terms`` per step (a lesson's ``simulate`` records the
+    terms of its record, ``lesson.reward_terms``: the env's ``REWARD_TERMS``, each with its sign).
+    Returns ``{term: array}`` in the order of ``terms``. Raises ``ValueError`` for no terms, a term
+    the run lacks or of another length than its reward, or terms that do not add up to the reward
+    step by step (within :data:`REWARD_SUM_TOLERANCE`): a term left out.
     """
-    fig, (top, bottom) = _two_rows()
+    terms = tuple(terms)
+    if not terms:
+        raise ValueError("terms: name the reward's terms (the env's REWARD_TERMS).")
+    reward = np.asarray(run["reward"], dtype=float).reshape(-1)
+    missing = [term for term in terms if term not in run]
+    if missing:
+        raise ValueError(f"the run has no {', '.join(map(repr, missing))}: record every term of the reward (its REWARD_TERMS).")
+    series = {term: np.asarray(run[term], dtype=float).reshape(-1) for term in terms}
+    for term, values in series.items():
+        if values.shape != reward.shape:
+            raise ValueError(f"the run's {term!r} has {values.size} values for {reward.size} rewards: one per step is needed.")
+    _check_sum(series, reward, "the run")
+    return series
+
+
+def _ended_by(run: dict) -> str:
+    """What ended a recorded episode, for a title: its termination reason, else the time limit."""
+    return run.get("termination_reason") or ("a termination" if run.get("fell") else "time limit")
+
+
+def _draw_reward_view(ax, t, series: dict, reward, cumulative: bool, legend: bool = True) -> None:
+    """One axes of :func:`plot_reward_sum`: each term (per step, or its running sum) and the
+    reward (or the return so far), then the check that the drawn terms add up to the drawn reward."""
+    total_gid = "return" if cumulative else "reward"
+    for k, (term, values) in enumerate(series.items()):
+        zero = not np.any(values)
+        ax.plot(
+            t,
+            np.cumsum(values) if cumulative else values,
+            color=_TERM_COLOURS[k % len(_TERM_COLOURS)],
+            lw=1.0 if zero else (1.5 if cumulative else 1.3),
+            ls=":" if zero else "-",
+            label=f"{term} (0 throughout)" if zero else term,
+            gid=term,
+        )
+    label = "return so far (the sum)" if cumulative else "reward (the sum)"
+    ax.plot(
+        t,
+        np.cumsum(reward) if cumulative else reward,
+        color="k",
+        lw=1.8 if cumulative else 1.2,
+        ls="--",
+        label=label,
+        gid=total_gid,
+    )
+    ax.axhline(0.0, color="0.5", lw=0.8)
+    ax.set(ylabel="sum so far" if cumulative else "per step")
+    ax.grid(True, alpha=0.3)
+    if legend:
+        ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, borderaxespad=0.0)
+    drawn = {line.get_gid(): line.get_ydata() for line in ax.get_lines() if line.get_gid() is not None}
+    _check_sum({term: drawn[term] for term in series}, drawn[total_gid], "the figure's lines")
+
+
+def plot_reward_sum(run: dict, terms, view: str = "both", ax=None, title: str | None = None):
+    """The reward of one episode and every signed term it is the sum of, over time.
+
+    ``terms``: the reward's terms, the ``info`` keys the env declares in ``REWARD_TERMS`` (a
+    lesson's ``reward_terms``); ``run``: a recorded episode of the lesson's ``simulate`` (``t``,
+    one more entry than there are steps, ``reward`` and each term per step; checked by
+    :func:`reward_terms_of`). Each term is drawn with its sign and labelled with its name (a term
+    that stays 0 is dotted, ``(0 throughout)`` added), the reward black and dashed; step ``k``'s
+    values are drawn at ``t[k + 1]``, when they arrive. The term lines of each axes add up to its
+    reward line: this is checked on the drawn data (``ValueError`` otherwise).
+
+    ``view``: ``"step"`` (each term per step and the reward), ``"cumulative"`` (each term's running
+    sum and the return so far) or ``"both"`` (two rows: per step on top, running sums below).
+    ``ax``: the axes to draw a single view on (``"step"`` or ``"cumulative"``); by default a new
+    figure. Each line's gid is its term's name, ``"reward"`` (per step) or ``"return"`` (running
+    sums). Returns the figure.
+    """
+    if view not in ("step", "cumulative", "both"):
+        raise ValueError(f"view must be 'step', 'cumulative' or 'both', got {view!r}.")
+    if view == "both" and ax is not None:
+        raise ValueError("view='both' draws two axes of its own: pass ax only with view='step' or 'cumulative'.")
+    series = reward_terms_of(run, terms)
+    reward = np.asarray(run["reward"], dtype=float).reshape(-1)
     t = np.asarray(run["t"], dtype=float)[1:]  # the reward of step k arrives at t[k + 1]
-    top.plot(t, run["R_ball"], color="tab:green", lw=1.8, label="R_ball (ball near the centre)")
-    top.plot(t, run["reward"], color="k", lw=1.2, ls="--", label="reward R")
-    top.set(ylabel="per step", ylim=(min(-0.05, float(np.min(run["reward"], initial=0)) - 0.05), 1.05))
-    bottom.plot(t, run["R_plate"], color="tab:orange", lw=1.5, label="R_plate (plate tilt)")
-    bottom.plot(t, run["R_control"], color="tab:purple", lw=1.5, label="R_control (torques)")
-    bottom.set(xlabel="time (s)", ylabel="penalty per step")
-    for ax in (top, bottom):
-        ax.grid(True, alpha=0.3)
-        ax.legend(loc="best", fontsize=8)
+    if t.shape != reward.shape:
+        raise ValueError(f"the run has {t.size + 1} times for {reward.size} rewards: t needs one more entry than the steps.")
     if title is None:
-        title = f"Reward terms: return {float(np.sum(run['reward'])):.1f} over {len(t)} steps"
+        what = "Cumulative reward" if view == "cumulative" else "Reward terms: return"
+        title = f"{what} {float(np.sum(reward)):.2f} over {len(t)} steps (ended by {_ended_by(run)})"
+    if view == "both":
+        fig, (top, bottom) = _two_rows()
+        _draw_reward_view(top, t, series, reward, cumulative=False)
+        _draw_reward_view(bottom, t, series, reward, cumulative=True, legend=False)
+        bottom.set(xlabel="time (s)")
+        top.set_title(title, fontsize=10)
+        return fig
+    own = ax is None
+    fig, ax = _axes(ax)
+    _draw_reward_view(ax, t, series, reward, cumulative=view == "cumulative")
+    ax.set(xlabel="time (s)")
+    ax.set_title(title, fontsize=10)
+    if own:
+        fig.set_layout_engine("constrained")  # room for the legend outside the axes
+    return fig
+
+
+# ----------------------------------------------------------------------------------------------
+# Lesson 1: the ball-balancing arm
+# ----------------------------------------------------------------------------------------------
+
+
+def plot_reward_terms(run: dict, title: str | None = None):
+    """Lesson 1's reward per step, ``R = R_ball - R_plate - R_control``, as the env's signed terms
+    ``ball_reward`` (``R_ball``), ``plate_penalty`` (``-R_plate``) and ``control_penalty``
+    (``-R_control``) and the reward, their sum (:func:`plot_reward_sum`'s per-step view).
+
+    Top: all of them; bottom: the same lines, the vertical axis zoomed in on the two penalties,
+    which are much smaller. ``run`` is a recorded episode of the lesson's ``simulate``.
+    """
+    from ..envs.kinova_ball_balance import KinovaBallBalanceEnv
+
+    series = reward_terms_of(run, KinovaBallBalanceEnv.REWARD_TERMS)
+    penalties = [term for term, values in series.items() if np.all(values <= 0.0)]  # never add to the reward
+    reward = np.asarray(run["reward"], dtype=float).reshape(-1)
+    t = np.asarray(run["t"], dtype=float)[1:]  # the reward of step k arrives at t[k + 1]
+    fig, (top, bottom) = _two_rows()
+    _draw_reward_view(top, t, series, reward, cumulative=False)
+    _draw_reward_view(bottom, t, series, reward, cumulative=False, legend=False)
+    low = min(-0.05, *(float(np.min(v, initial=0.0)) - 0.05 for v in (reward, *series.values())))
+    top.set(ylim=(low, 1.05))
+    deepest = min((float(np.min(series[p], initial=0.0)) for p in penalties), default=0.0)
+    span = max(-deepest, 1e-6)
+    bottom.set(xlabel="time (s)", ylabel="per step\n(the penalties)", ylim=(deepest - 0.1 * span, 0.1 * span))
+    if title is None:
+        title = f"Reward terms: return {float(np.sum(reward)):.1f} over {len(t)} steps"
     top.set_title(title, fontsize=10)
     return fig
 
@@ -273,44 +433,19 @@ def plot_losses(result, title: str | None = None):
 # Lesson 2: the walking quadruped
 # ----------------------------------------------------------------------------------------------
 
-_QUADRUPED_TERMS = (
-    ("forward_velocity", "forward velocity v_x", "tab:green"),
-    ("alive_bonus", "alive bonus 25 Ts/Tf", "tab:blue"),
-    ("height_penalty", "height penalty -50 h_err^2", "tab:orange"),
-    ("pitch_penalty", "pitch penalty -20 theta^2", "tab:red"),
-    ("control_penalty", "control penalty -0.02 sum u^2", "tab:purple"),
-)
-
 
 def plot_reward_breakdown(run: dict, title: str | None = None):
-    """The reward terms of one quadruped episode over time, and what each adds to the return.
+    """The reward terms of one quadruped episode over time, and what each adds to the return:
+    :func:`plot_reward_sum` with ``QuadrupedWalkEnv.REWARD_TERMS`` (the original's terms, then the
+    course's ``fall_penalty``, ``roll_penalty`` and ``extra_alive_bonus``).
 
-    Top: each term per step (with its sign: the penalties are negative) and the reward, their
-    sum. Bottom: the running sum of each term and the return so far, so that one sees which
-    terms earn the return and which cost it. ``run`` is a recorded episode of the lesson's
-    ``simulate`` (``t``, ``reward`` and the terms ``forward_velocity``, ``alive_bonus``,
-    ``height_penalty``, ``pitch_penalty``, ``control_penalty``).
+    Top: each term per step (with its sign: the penalties are negative) and the reward, their sum.
+    Bottom: the running sum of each term and the return so far, so that one sees which terms earn
+    the return and which cost it. ``run`` is a recorded episode of the lesson's ``simulate``.
     """
-    fig, (top, bottom) = _two_rows()
-    t = np.asarray(run["t"], dtype=float)[1:]  # the reward of step k arrives at t[k + 1]
-    reward = np.asarray(run["reward"], dtype=float)
-    for term, label, colour in _QUADRUPED_TERMS:
-        values = np.asarray(run.get(term, np.zeros_like(reward)), dtype=float)
-        top.plot(t, values, color=colour, lw=1.3, label=label, gid=term)
-        bottom.plot(t, np.cumsum(values), color=colour, lw=1.5, label=label, gid=term)
-    top.plot(t, reward, color="k", lw=1.2, ls="--", label="reward r", gid="reward")
-    bottom.plot(t, np.cumsum(reward), color="k", lw=1.8, ls="--", label="return so far", gid="return")
-    top.set(ylabel="per step")
-    bottom.set(xlabel="time (s)", ylabel="sum so far")
-    for ax in (top, bottom):
-        ax.axhline(0.0, color="0.5", lw=0.8)
-        ax.grid(True, alpha=0.3)
-    top.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, borderaxespad=0.0)
-    if title is None:
-        end = run.get("termination_reason") or "time limit"
-        title = f"Reward terms: return {float(np.sum(reward)):.2f} over {len(t)} steps (ended by {end})"
-    top.set_title(title, fontsize=10)
-    return fig
+    from ..envs.quadruped import QuadrupedWalkEnv
+
+    return plot_reward_sum(run, QuadrupedWalkEnv.REWARD_TERMS, view="both", title=title)
 
 
 def plot_gait(run: dict, title: str | None = None):
@@ -366,14 +501,6 @@ def plot_gait(run: dict, title: str | None = None):
 # ----------------------------------------------------------------------------------------------
 # Lesson 3: the walking biped (ES-TD3)
 # ----------------------------------------------------------------------------------------------
-
-_BIPED_TERMS = (
-    ("forward_velocity", "forward velocity v_x", "tab:green"),
-    ("lateral_penalty", "lateral penalty -3 y^2", "tab:brown"),
-    ("height_penalty", "height penalty -50 z_hat^2", "tab:orange"),
-    ("alive_bonus", "alive bonus 25 Ts/Tf", "tab:blue"),
-    ("control_penalty", "control penalty -0.02 sum u^2", "tab:purple"),
-)
 
 
 def plot_es_fitness(result, ax=None, title: str | None = None):
@@ -434,30 +561,14 @@ def plot_es_progress(result, title: str | None = None):
 def plot_cumulative_reward(run: dict, ax=None, title: str | None = None):
     """The cumulative reward of one biped episode (the return so far) and each reward term's
     running sum, with their signs, over time: which terms earn the return and which cost it.
+    :func:`plot_reward_sum`'s cumulative view with ``BipedWalkEnv.REWARD_TERMS`` (the original's
+    terms, then the course's ``fall_penalty``, ``roll_penalty`` and ``extra_alive_bonus``).
 
-    ``run`` is a recorded episode of the lesson's ``simulate`` (``t``, ``reward`` and the terms
-    ``forward_velocity``, ``lateral_penalty``, ``height_penalty``, ``alive_bonus``,
-    ``control_penalty``; missing terms are left out).
+    ``run`` is a recorded episode of the lesson's ``simulate``; ``ax``: axes to draw on.
     """
-    own = ax is None
-    fig, ax = _axes(ax)
-    t = np.asarray(run["t"], dtype=float)[1:]  # the reward of step k arrives at t[k + 1]
-    reward = np.asarray(run["reward"], dtype=float)
-    for term, label, colour in _BIPED_TERMS:
-        if term in run:
-            ax.plot(t, np.cumsum(np.asarray(run[term], dtype=float)), color=colour, lw=1.3, label=label, gid=term)
-    ax.plot(t, np.cumsum(reward), color="k", lw=2.2, label="cumulative reward", gid="return")
-    ax.axhline(0.0, color="0.5", lw=0.8)
-    ax.set(xlabel="time (s)", ylabel="sum so far")
-    ax.grid(True, alpha=0.3)
-    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, borderaxespad=0.0)
-    if title is None:
-        end = run.get("termination_reason") or "time limit"
-        title = f"Cumulative reward {float(np.sum(reward)):.2f} over {len(t)} steps (ended by {end})"
-    ax.set_title(title, fontsize=10)
-    if own:
-        fig.set_layout_engine("constrained")  # room for the legend outside the axes
-    return fig
+    from ..envs.biped import BipedWalkEnv
+
+    return plot_reward_sum(run, BipedWalkEnv.REWARD_TERMS, view="cumulative", ax=ax, title=title)
 
 
 def plot_learning_curves(results, ax=None, title: str | None = None):
