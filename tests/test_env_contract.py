@@ -22,12 +22,13 @@ from gymnasium.utils.env_checker import check_env
 from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
 import course_lib  # noqa: F401  (registers the envs)
+from course_lib.envs.legged import LeggedRobotEnv
 from course_lib.lessons import env_specs
 
 ENV_SPECS = env_specs()
 
 ENV_IDS = sorted(k for k in gym.registry if k.startswith("course_lib/"))
-ZERO = {"fall_penalty": 0.0, "roll_weight": 0.0, "extra_alive_bonus": 0.0}
+ZERO = LeggedRobotEnv.ORIGINAL_REWARD_KWARGS  # the original's reward
 ROBUST = {"randomize_ball": True, "ball_mass_range": (0.5, 2.0), "ball_radius_range": (0.75, 1.25)}
 #: (env id, kwargs): the registered defaults, and what the lessons and the CLI train on besides
 CASES = [(env_id, {}) for env_id in ENV_IDS] + [
@@ -79,11 +80,13 @@ def _same(a, b) -> bool:
 
 
 def test_every_env_is_registered_with_its_time_limit():
-    assert set(ENV_IDS) == set(ENV_SPECS)
+    assert set(ENV_IDS) == set(ENV_SPECS)  # the lessons' records name every registered env, and only those
     for env_id in ENV_IDS:
         env = gym.make(env_id)
         u = env.unwrapped
         assert env.spec.max_episode_steps == ENV_SPECS[env_id][1] == u.MAX_STEPS
+        assert env.spec.entry_point == ENV_SPECS[env_id][0] == f"{type(u).__module__}:{type(u).__qualname__}"
+        assert env.spec.kwargs == {}  # the class's defaults
         assert u.MAX_STEPS == round(u.FINAL_TIME / u.SAMPLE_TIME)
         env.close()
 

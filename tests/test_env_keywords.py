@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 import course_lib  # noqa: F401  (registers the envs)
+from course_lib.envs import ENV_CLASSES
 
 TANK, BALL, QUADRUPED, BIPED = (
     "course_lib/WaterTank-v0",
@@ -20,6 +21,10 @@ ENV_IDS = sorted(k for k in gym.registry if k.startswith("course_lib/"))
 MUJOCO = (BALL, QUADRUPED, BIPED)
 LEGGED = (QUADRUPED, BIPED)
 RANGES = ("ball_mass_range", "ball_radius_range")
+#: (env id, keyword): every weight of every env's reward, each a finite real number >= 0
+REWARD_WEIGHTS = [
+    (env_id, name) for env_id, cls in ENV_CLASSES.items() for name in cls.REWARD_KEYWORDS if name != "penalty_method"
+]
 
 #: (env id, keyword): the float keywords, each a finite real number
 FLOAT_KEYWORDS = [
@@ -29,7 +34,7 @@ FLOAT_KEYWORDS = [
     (BALL, "ball_radius"),
     (BALL, "ball_mass"),
     (BALL, "ball_randomization"),
-    *[(env_id, name) for env_id in LEGGED for name in ("fall_penalty", "roll_weight", "extra_alive_bonus")],
+    *REWARD_WEIGHTS,
 ]
 #: (env id, keyword, value): values of the right type outside the keyword's range
 OUT_OF_RANGE = [
@@ -42,7 +47,10 @@ OUT_OF_RANGE = [
     (BALL, "ball_mass", 1.0),
     (BALL, "ball_randomization", 1.0),
     (BALL, "ball_randomization", -0.1),
-    *[(env_id, name, -1.0) for env_id in LEGGED for name in ("fall_penalty", "roll_weight", "extra_alive_bonus")],
+    *[(env_id, name, -1.0) for env_id, name in REWARD_WEIGHTS],
+    *[(env_id, name, -1e-9) for env_id, name in REWARD_WEIGHTS],
+    (TANK, "penalty_method", "cubic"),
+    (TANK, "penalty_method", "Quadratic"),
     *[(BALL, name, pair) for name in RANGES for pair in ((2.0, 1.0), (0.0, 1.0), (0.5, math.inf))],
     *[(env_id, "width", 0) for env_id in MUJOCO],
     *[(env_id, "height", -480) for env_id in MUJOCO],
@@ -60,6 +68,7 @@ WRONG_TYPE = [
     *[(env_id, name, value) for env_id in MUJOCO for name in ("width", "height") for value in (64.0, "480", True, None)],
     *[(env_id, "camera", value) for env_id in LEGGED for value in (1.5, True)],
     (TANK, "reward_fn", 3.0),
+    *[(TANK, "penalty_method", value) for value in (None, 2, b"quadratic", ("quadratic",))],
 ]
 
 
@@ -86,7 +95,6 @@ NOT_REAL = {"str": "0.1", "bool": True, "complex": 0.1 + 0j, "None": None, "list
         pytest.param(env_id, name, value, id=f"{env_id}-{name}-{label}")
         for env_id, name in FLOAT_KEYWORDS
         for label, value in NOT_REAL.items()
-        if not (value is None and env_id in LEGGED)  # None: the robot's default for its added reward weights
     ],
 )
 def test_float_keywords_must_be_real_numbers(env_id, name, value):
@@ -139,6 +147,21 @@ def test_numpy_numbers_and_ints_are_real_numbers():
     assert ball.randomize_ball is True and ball.ball_mass_range == (0.5, 2.0) and ball.nominal_mass == 0.003
     legged = gym.make(QUADRUPED, fall_penalty=np.int32(100), width=np.int64(64), camera=-1).unwrapped
     assert legged.fall_penalty == 100.0 and type(legged.fall_penalty) is float
+
+
+def test_the_tank_takes_each_penalty_method():
+    for method in ("step", "quadratic", "hyperbolic", "barrier"):
+        tank = gym.make(TANK, penalty_method=method).unwrapped
+        assert tank.penalty_method == method == tank.reward_fn.method
+
+
+def test_the_default_rewards_keywords_go_without_reward_fn():
+    with pytest.raises(ValueError, match="give reward_fn or them, not both") as exc:
+        gym.make(TANK, reward_fn=lambda h, t: 0.0, penalty_weight=1.0)
+    _one_line(exc)
+    with pytest.raises(ValueError, match="penalty_weight and penalty_method"):
+        gym.make(TANK, reward_fn=lambda h, t: 0.0, penalty_method="step")
+    gym.make(TANK, reward_fn=lambda h, t: 0.0, penalty_weight=10, penalty_method="quadratic")  # the defaults: nothing ignored
 
 
 def test_reward_fn_must_be_a_function():

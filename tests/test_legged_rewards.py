@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 import course_lib  # noqa: F401  (registers the envs)
-from course_lib.envs.legged import ADDED_REWARD_TERMS
+from course_lib.envs.legged import ADDED_REWARD_TERMS, LeggedRobotEnv
 from course_lib.lessons import biped, quadruped
 from course_lib.lessons.common import walking_report
 
@@ -20,7 +20,7 @@ LEGGED = {
     "course_lib/QuadrupedWalk-v0": quadruped,
     "course_lib/BipedWalk-v0": biped,
 }
-ZERO = {"fall_penalty": 0.0, "roll_weight": 0.0, "extra_alive_bonus": 0.0}
+ZERO = LeggedRobotEnv.ORIGINAL_REWARD_KWARGS  # the course's added weights at 0
 
 
 def _random_episode(env, seed, steps=400):

@@ -1,8 +1,54 @@
-"""The course's environments, one module each (Gymnasium envs; each lesson's record registers
-its env, see :func:`course_lib.lessons.register_envs`)."""
+"""The course's environments, one module each, registered with Gymnasium where they are defined.
+
+Importing this package (``import course_lib.envs``, which ``import course_lib`` does) registers
+every env of :data:`ENV_CLASSES` under its id, as Gymnasium registers its own envs beside their
+classes: the entry point is the class (``"module:Class"``, :func:`entry_point_of`), the time
+limit its ``MAX_STEPS`` (Gymnasium's ``TimeLimit``), and no keyword arguments (the class's
+defaults). ``gym.make("course_lib/QuadrupedWalk-v0")`` then needs nothing but this package: not
+the lessons, the training code or Stable-Baselines3. Gymnasium's ``"module:id"`` form,
+``gym.make("course_lib.envs:course_lib/QuadrupedWalk-v0")``, imports it first.
+"""
 
 from __future__ import annotations
 
+import gymnasium as gym
+
+from .biped import BipedWalkEnv
+from .kinova_ball_balance import KinovaBallBalanceEnv
+from .quadruped import QuadrupedWalkEnv
 from .water_tank import WaterTankEnv
 
-__all__ = ["WaterTankEnv"]  # the MuJoCo envs load by their modules (they import MuJoCo)
+__all__ = [
+    "BipedWalkEnv",
+    "ENV_CLASSES",
+    "KinovaBallBalanceEnv",
+    "QuadrupedWalkEnv",
+    "WaterTankEnv",
+    "entry_point_of",
+    "register_envs",
+]
+
+#: The course's env ids and their classes, in notebook order.
+ENV_CLASSES: dict[str, type[gym.Env]] = {
+    "course_lib/KinovaBallBalance-v0": KinovaBallBalanceEnv,
+    "course_lib/QuadrupedWalk-v0": QuadrupedWalkEnv,
+    "course_lib/BipedWalk-v0": BipedWalkEnv,
+    "course_lib/WaterTank-v0": WaterTankEnv,
+}
+
+
+def entry_point_of(env_class: type) -> str:
+    """``"module:Class"``, how Gymnasium's registration names an env class."""
+    return f"{env_class.__module__}:{env_class.__qualname__}"
+
+
+def register_envs() -> None:
+    """Register every env of :data:`ENV_CLASSES` with Gymnasium: its class as entry point, its
+    ``MAX_STEPS`` as time limit. Idempotent: an id already registered is left as it is (importing
+    this package has done it once)."""
+    for env_id, env_class in ENV_CLASSES.items():
+        if env_id not in gym.registry:
+            gym.register(id=env_id, entry_point=entry_point_of(env_class), max_episode_steps=env_class.MAX_STEPS)
+
+
+register_envs()

@@ -9,7 +9,15 @@ import numbers
 import numpy as np
 from gymnasium import spaces
 
-__all__ = ["ActionChecker", "bool_keyword", "check_action", "int_keyword", "real_keyword", "real_pair_keyword"]
+__all__ = [
+    "ActionChecker",
+    "bool_keyword",
+    "check_action",
+    "choice_keyword",
+    "int_keyword",
+    "real_keyword",
+    "real_pair_keyword",
+]
 
 
 # ---------------------------------------------------------------------------------------------
@@ -119,6 +127,17 @@ def int_keyword(env_name: str, name: str, value, low: int | None = None, *, unit
     if low is not None and value < low:
         raise ValueError(f"{env_name}: {name} must be {accepted}, got {_given(value)}.")
     return int(value)
+
+
+def choice_keyword(env_name: str, name: str, value, choices: tuple[str, ...]) -> str:
+    """``value`` of the keyword ``name``, one of the strings ``choices``: anything but a string
+    raises ``TypeError``, a string not among them ``ValueError`` (the message lists them)."""
+    accepted = f"one of {', '.join(map(repr, choices))}"
+    if not isinstance(value, str):
+        raise TypeError(f"{env_name}: {name} must be {accepted}, got {_given(value)}.")
+    if value not in choices:
+        raise ValueError(f"{env_name}: {name} must be {accepted}, got {value!r}.")
+    return value
 
 
 # ---------------------------------------------------------------------------------------------

@@ -16,7 +16,7 @@ LEGS = ("left", "right")
 JOINTS = tuple(f"{leg}_{part}" for leg in LEGS for part in ("ankle", "knee", "hip"))  # the original's order; the actuator names
 FOOT_GEOMS = tuple(f"{leg}_foot" for leg in LEGS)
 
-#: The course's additions to the original's reward (see ``LeggedRobotEnv``), as registered:
+#: The defaults of the course's additions to the original's reward (keywords of the same names, see ``LeggedRobotEnv``):
 FALL_PENALTY = 200.0  # paid once, on a step that ends the episode by a termination rule
 ROLL_WEIGHT = 0.0  # -ROLL_WEIGHT * roll^2 per step
 EXTRA_ALIVE_BONUS = 0.0  # per step, beside the original's alive bonus
@@ -107,18 +107,37 @@ class BipedWalkEnv(LeggedRobotEnv):
     outside ``[-1, 1]``, of the wrong shape, not real (complex, say) or not finite raise
     ``ValueError``.
 
-    **Reward** ``r = v_x - 3 y^2 - 50 z_hat^2 + 25 Ts/Tf - 0.02 sum_i u_i(t-1)^2``; each term
-    is in ``info`` with its sign, and the terms sum to the reward:
+    **Reward** ``r = v_x - 3 y^2 - 50 z_hat^2 + 25 Ts/Tf - 0.02 sum_i u_i(t-1)^2`` (the
+    original's), ``- 200 [terminated]`` (the course's addition, see
+    :class:`~course_lib.envs.legged.LeggedRobotEnv`). Every weight is a constructor keyword,
+    ``gym.make("course_lib/BipedWalk-v0", lateral_weight=10)``, a finite real number >= 0 (the
+    term carries the sign) whose default, given here, is the class constant of its name in
+    capitals (``LATERAL_WEIGHT``, ...); the env keeps each as the attribute of its name. Each
+    term is in ``info`` with its sign, and the terms sum to the reward:
 
     * ``forward_velocity``: ``v_x``, the torso's forward velocity averaged over the step
-      (distance its centre of mass moved along x / Ts, m/s: shaking the torso earns nothing);
-    * ``lateral_penalty``: ``-3 y^2``, ``y`` (m) the torso's distance from the line it walks on;
-    * ``height_penalty``: ``-50 z_hat^2``, ``z_hat = (z - DESIRED_HEIGHT) / DESIRED_HEIGHT``
-      (``height_error()``), the torso's height error as a fraction of its standing height
-      (observation 1 minus 1);
-    * ``alive_bonus``: ``25 Ts/Tf = 0.0625`` per step, 25 for a full episode;
-    * ``control_penalty``: ``-0.02 sum u^2`` over the 6 normalised torques of the step just
-      taken, the "previous action" ``u(t-1)`` of the observation that comes with the reward.
+      (distance its centre of mass moved along x / Ts, m/s: shaking the torso earns nothing), the
+      speed bonus; unweighted, as in the original (the views plot this term as the speed);
+    * ``lateral_penalty``: ``-lateral_weight * y^2``, ``y`` (m) the torso's distance from the
+      line it walks on: a cost for drifting sideways (``lateral_weight``, default 3);
+    * ``height_penalty``: ``-height_weight * z_hat^2``, ``z_hat = (z - DESIRED_HEIGHT) /
+      DESIRED_HEIGHT`` (``height_error()``), the torso's height error as a fraction of its
+      standing height (observation 1 minus 1): a cost for crouching or rising
+      (``height_weight``, default 50);
+    * ``alive_bonus``: ``+alive_bonus`` per step, a bonus for staying up (``alive_bonus``,
+      default ``25 Ts/Tf = 0.0625``: 25 for a full episode);
+    * ``control_penalty``: ``-control_weight * sum u^2`` over the 6 normalised torques of the
+      step just taken, the "previous action" ``u(t-1)`` of the observation that comes with the
+      reward: a cost for effort (``control_weight``, default 0.02);
+    * ``fall_penalty``: ``-fall_penalty`` on a step that ends the episode by a termination
+      rule, else 0 (never on the time limit): a cost for falling (``fall_penalty``, default 200);
+    * ``roll_penalty``: ``-roll_weight * roll^2``, ``roll`` the torso's roll angle (rad): a cost
+      for rolling sideways (``roll_weight``, default 0);
+    * ``extra_alive_bonus``: ``+extra_alive_bonus`` per step, beside ``alive_bonus``
+      (``extra_alive_bonus``, default 0).
+
+    ``ORIGINAL_REWARD_KWARGS`` (``fall_penalty``, ``roll_weight`` and ``extra_alive_bonus`` at
+    0) gives the original's reward exactly.
 
     **Termination** (the original's rules; ``info["termination_reason"]`` names the first that
     holds, in this order, or is ``None``; ``termination_checks()`` gives all of them):
@@ -156,9 +175,10 @@ class BipedWalkEnv(LeggedRobotEnv):
     ``track`` camera, which follows the torso from the side), ``stance_feedforward`` (default
     off, as the original: when on, the constant torques that hold the standing pose,
     ``standing_torques()``, are added to the agent's, as the quadruped does; with zero action
-    the robot then tips forwards after about 0.75 s instead of folding its knees),
-    ``fall_penalty``, ``roll_weight``, ``extra_alive_bonus`` (the course's reward terms, see
-    :class:`~course_lib.envs.legged.LeggedRobotEnv`).
+    the robot then tips forwards after about 0.75 s instead of folding its knees), and the
+    reward's weights (``REWARD_KEYWORDS``, see **Reward**): ``lateral_weight``,
+    ``height_weight``, ``alive_bonus``, ``control_weight``, ``fall_penalty``, ``roll_weight``,
+    ``extra_alive_bonus``.
     """
 
     MODEL_FILE = "biped/scene.xml"
@@ -167,7 +187,10 @@ class BipedWalkEnv(LeggedRobotEnv):
     ORIGINAL_REWARD_TERMS = ORIGINAL_REWARD_TERMS
     RESET_OPTIONS = ("foot_offset", "torso_velocity")
     STANCE_FEEDFORWARD = False
-    FALL_PENALTY, ROLL_WEIGHT, EXTRA_ALIVE_BONUS = FALL_PENALTY, ROLL_WEIGHT, EXTRA_ALIVE_BONUS
+    ORIGINAL_REWARD_KEYWORDS = ("lateral_weight", "height_weight", "alive_bonus", "control_weight")
+    # the reward's weights: the defaults of the keywords of the same names
+    LATERAL_WEIGHT, HEIGHT_WEIGHT, CONTROL_WEIGHT = 3.0, 50.0, 0.02  # the original's
+    FALL_PENALTY, ROLL_WEIGHT, EXTRA_ALIVE_BONUS = FALL_PENALTY, ROLL_WEIGHT, EXTRA_ALIVE_BONUS  # the course's
     STAND_GAINS = (10.0, 0.05)  # kp (N m/rad), kd (N m s/rad) of stand_pd_action
     TORQUE_LIMIT = 3.0  # N m at |action| = 1
     THIGH_LENGTH = SHANK_LENGTH = 0.10  # m, the original's leg segments
@@ -176,7 +199,6 @@ class BipedWalkEnv(LeggedRobotEnv):
     FALLEN_HEIGHT = 0.10  # m, the original's
     LATERAL_LIMIT = 1.0  # m
     ANGLE_LIMIT = 0.7854  # rad, for roll, pitch and yaw
-    LATERAL_WEIGHT, HEIGHT_WEIGHT, CONTROL_WEIGHT = 3.0, 50.0, 0.02
     # reset draws, the original's walkerResetFcn
     RANDOM_START_PROBABILITY = 0.5  # else the standing pose at rest
     MOVING_START_PROBABILITY = 0.5  # of the random starts
@@ -189,6 +211,32 @@ class BipedWalkEnv(LeggedRobotEnv):
     ANGULAR_VELOCITY_SCALE = 10.0  # rad/s
     JOINT_ANGLE_SCALE = math.pi  # rad
     JOINT_VELOCITY_SCALE = 15.0  # rad/s, TORQUE_LIMIT / joint damping: the fastest a torque drives a free joint
+
+    def __init__(
+        self,
+        render_mode: str | None = None,
+        width: int = 640,
+        height: int = 480,
+        camera: str | int | None = "track",
+        stance_feedforward: bool | None = None,
+        lateral_weight: float = LATERAL_WEIGHT,
+        height_weight: float = HEIGHT_WEIGHT,
+        alive_bonus: float = LeggedRobotEnv.ALIVE_BONUS,
+        control_weight: float = CONTROL_WEIGHT,
+        fall_penalty: float = FALL_PENALTY,
+        roll_weight: float = ROLL_WEIGHT,
+        extra_alive_bonus: float = EXTRA_ALIVE_BONUS,
+    ):
+        weights = {
+            "lateral_weight": lateral_weight,
+            "height_weight": height_weight,
+            "alive_bonus": alive_bonus,
+            "control_weight": control_weight,
+            "fall_penalty": fall_penalty,
+            "roll_weight": roll_weight,
+            "extra_alive_bonus": extra_alive_bonus,
+        }
+        super().__init__(render_mode, width, height, camera, stance_feedforward, reward_weights=weights)
 
     def _setup(self) -> None:
         self.stand_angles = self.stance_angles(0.0)  # this episode's standing pose, set by reset
@@ -287,10 +335,10 @@ class BipedWalkEnv(LeggedRobotEnv):
         height_error = (position[2] - self.DESIRED_HEIGHT) / self.DESIRED_HEIGHT
         return {
             "forward_velocity": float(forward_velocity),
-            "lateral_penalty": -self.LATERAL_WEIGHT * y**2,
-            "height_penalty": -self.HEIGHT_WEIGHT * height_error**2,
+            "lateral_penalty": -self.lateral_weight * y**2,
+            "height_penalty": -self.height_weight * height_error**2,
             "alive_bonus": self.alive_bonus,
-            "control_penalty": -self.CONTROL_WEIGHT * float(np.add.reduce(action**2)),
+            "control_penalty": -self.control_weight * float(np.add.reduce(action**2)),
         }
 
     def _reset_pose(self, rng, options: dict):

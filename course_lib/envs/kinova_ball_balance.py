@@ -69,13 +69,21 @@ class KinovaBallBalanceEnv(MujocoLessonEnv):
     ``TORQUE_LIMIT`` (N m) on top of the gravity compensation. Actions outside ``[-1, 1]``,
     of the wrong shape, not real (complex, say) or not finite raise ``ValueError``.
 
-    **Reward** ``R = R_ball - R_plate - R_control``:
+    **Reward** ``R = R_ball - R_plate - R_control``. Every weight of it is a constructor keyword,
+    ``gym.make("course_lib/KinovaBallBalance-v0", plate_penalty=1.0)``, a finite real number >= 0
+    (the term carries the sign) whose default, given here, is the class constant of its name in
+    capitals (``BALL_REWARD_GAIN``, ``PLATE_PENALTY``, ``CONTROL_PENALTY``); the env keeps each
+    as the attribute of its name (``REWARD_KEYWORDS``):
 
-    * ``R_ball = exp(-BALL_REWARD_GAIN * d^2)``, ``d`` the ball's distance from the plate
-      centre (m): 1 at the centre, 0.98 at 1 cm, 0.84 at 3 cm, 0.61 at 5 cm, 0.14 at 10 cm;
-    * ``R_plate = PLATE_PENALTY * (roll^2 + pitch^2 + yaw^2)``, the plate's angles (rad)
-      relative to its level nominal orientation;
-    * ``R_control = CONTROL_PENALTY * (tau6^2 + tau7^2)`` in N m.
+    * ``R_ball = exp(-ball_reward_gain * d^2)``, ``d`` the ball's distance from the plate centre
+      (m): a bonus for a centred ball, 1 at the centre (``ball_reward_gain``, 1/m^2, default 200:
+      0.98 at 1 cm, 0.84 at 3 cm, 0.61 at 5 cm, 0.14 at 10 cm; a smaller gain rewards a ball
+      merely near the centre, 0 rewards any ball on the plate);
+    * ``R_plate = plate_penalty * (roll^2 + pitch^2 + yaw^2)``, the plate's angles (rad)
+      relative to its level nominal orientation: a cost for tilting the plate
+      (``plate_penalty``, default 0.1);
+    * ``R_control = control_penalty * (tau6^2 + tau7^2)``, the torques in N m: a cost for effort
+      (``control_penalty``, default 0.05).
 
     ``info`` holds each term with its sign, as every course env does (``REWARD_TERMS``; they
     sum to the reward): ``ball_reward = R_ball``, ``plate_penalty = -R_plate``,
@@ -100,9 +108,10 @@ class KinovaBallBalanceEnv(MujocoLessonEnv):
     ``[0.005, 0.06]``), ``ball_mass`` (kg, in ``[0.0005, 0.5]``), ``randomize_ball`` (``True`` or
     ``False``), ``ball_randomization`` (in ``[0, 1)``), ``ball_mass_range`` and
     ``ball_radius_range`` (``None`` or two finite factors ``0 < low <= high``),
-    ``render_mode="rgb_array"`` (offscreen rendering with the OpenGL backend ``import
-    course_lib`` chose for this computer, see :mod:`course_lib.rendering`), ``width`` and
-    ``height`` (pixels).
+    ``ball_reward_gain``, ``plate_penalty`` and ``control_penalty`` (the reward's weights, see
+    **Reward**), ``render_mode="rgb_array"`` (offscreen rendering with the OpenGL backend
+    ``import course_lib`` chose for this computer, see :mod:`course_lib.rendering`), ``width``
+    and ``height`` (pixels).
     """
 
     MODEL_FILE = "kinova_gen3/ball_balance.xml"
@@ -114,10 +123,12 @@ class KinovaBallBalanceEnv(MujocoLessonEnv):
     Q6_NOMINAL, Q7_NOMINAL = math.radians(-65.0), math.radians(-90.0)
     JOINT_RESET_RANGE = math.radians(5.0)  # uniform +/- around the nominal angles
     BALL_RESET_RANGE = 0.1  # m, uniform +/- in x and y
-    BALL_REWARD_GAIN = 200.0  # 1/m^2: guides the ball in from anywhere on the plate
     PLATE_HALF_SIZE = 0.125  # m: the 0.25 m square plate (read from the model at construction)
-    PLATE_PENALTY = 0.1
-    CONTROL_PENALTY = 0.05
+    # the reward's weights: the defaults of the keywords of the same names
+    REWARD_KEYWORDS = ("ball_reward_gain", "plate_penalty", "control_penalty")
+    BALL_REWARD_GAIN = 200.0  # 1/m^2: guides the ball in from anywhere on the plate
+    PLATE_PENALTY = 0.1  # 1/rad^2
+    CONTROL_PENALTY = 0.05  # 1/(N m)^2
 
     def __init__(
         self,
@@ -130,8 +141,14 @@ class KinovaBallBalanceEnv(MujocoLessonEnv):
         render_mode: str | None = None,
         width: int = 640,
         height: int = 480,
+        ball_reward_gain: float = BALL_REWARD_GAIN,
+        plate_penalty: float = PLATE_PENALTY,
+        control_penalty: float = CONTROL_PENALTY,
     ):
         name = type(self).__name__
+        self.ball_reward_gain = real_keyword(name, "ball_reward_gain", ball_reward_gain, 0, unit="1/m^2")
+        self.plate_penalty = real_keyword(name, "plate_penalty", plate_penalty, 0)
+        self.control_penalty = real_keyword(name, "control_penalty", control_penalty, 0)
         ball_radius = real_keyword(name, "ball_radius", ball_radius, 0.005, 0.06, unit="m")
         ball_mass = real_keyword(name, "ball_mass", ball_mass, 0.0005, 0.5, unit="kg")
         randomize_ball = bool_keyword(name, "randomize_ball", randomize_ball)
@@ -306,9 +323,9 @@ class KinovaBallBalanceEnv(MujocoLessonEnv):
         """``R_ball``, ``R_plate``, ``R_control`` (the formula's magnitudes)."""
         d2 = float(rel[0] ** 2 + rel[1] ** 2)
         return {
-            "R_ball": math.exp(-self.BALL_REWARD_GAIN * d2),
-            "R_plate": self.PLATE_PENALTY * float(np.add.reduce(angles**2)),
-            "R_control": self.CONTROL_PENALTY * float(np.add.reduce(torque**2)),
+            "R_ball": math.exp(-self.ball_reward_gain * d2),
+            "R_plate": self.plate_penalty * float(np.add.reduce(angles**2)),
+            "R_control": self.control_penalty * float(np.add.reduce(torque**2)),
         }
 
     def _off_plate(self, rel: np.ndarray) -> bool:

@@ -47,39 +47,49 @@ class LeggedRobotEnv(MujocoLessonEnv):
     action's order; ``FOOT_GEOMS``; ``TORSO_BODY``, ``ROOT_JOINT``, ``FLOOR_GEOM``,
     ``STAND_KEY``) and sets ``TORQUE_LIMIT`` (N m at ``|action| = 1``), ``TERMINATION_RULES``,
     ``ORIGINAL_REWARD_TERMS`` (``REWARD_TERMS`` follows: they and the added terms),
+    ``ORIGINAL_REWARD_KEYWORDS`` (the weights of the original's reward: ``alive_bonus`` and the
+    robot's own; ``REWARD_KEYWORDS`` follows: they and the added terms' weights),
     ``RESET_OPTIONS`` and ``STAND_GAINS`` (``SAMPLE_TIME``, ``FINAL_TIME`` and ``MAX_STEPS`` are
     the originals' 0.025 s, 10 s and 400 steps unless it sets them); it implements
 
+    * ``__init__``: the keywords of this class and one for each of ``REWARD_KEYWORDS``, passed on
+      as ``reward_weights``;
     * ``_setup()``: its own element ids and constants, at construction (``stand_angles`` among
       them); ``standing_torques()``, ``foot_heights`` and ``_observation_bounds()``;
     * ``_reset_pose(rng, options) -> (joint_angles, joint_velocities, torso_velocity_xy)``: the
       reset's draws (``options`` replace them); ``_after_reset(joint_angles)`` (optional);
     * ``_observation()``, ``_reward_terms(forward_velocity, action, position, rpy)`` (the
-      original's terms, each with its sign) and ``_termination_checks(position, rpy)`` (each of
-      ``TERMINATION_RULES`` and whether it holds), from the torso's position ``(x, y, z)`` and
-      its roll, pitch and yaw, given as floats.
+      original's terms, each with its sign, weighted by the attributes of ``ORIGINAL_REWARD_KEYWORDS``)
+      and ``_termination_checks(position, rpy)`` (each of ``TERMINATION_RULES`` and whether it
+      holds), from the torso's position ``(x, y, z)`` and its roll, pitch and yaw, given as floats.
 
     The step: the action (checked) times ``TORQUE_LIMIT``, plus ``feedforward`` (the robot's
     ``standing_torques()`` with ``stance_feedforward=True``, else zeros), goes to the motors, which
     limit it; the physics runs ``frame_skip`` steps; the reward is the sum of the terms in
-    ``info``, the original's and the course's additions (:meth:`_set_added_reward`):
+    ``info``, the original's (among them ``alive_bonus``: ``+alive_bonus`` on every step) and the
+    course's additions, each with its sign:
 
     * ``fall_penalty``: ``-fall_penalty`` on a step that terminates (any termination rule; never
-      on the time limit), 0 on every other step;
-    * ``roll_penalty``: ``-roll_weight * roll^2``, ``roll`` the torso's roll angle (rad);
-    * ``extra_alive_bonus``: ``extra_alive_bonus`` on every step, on top of the original's
-      ``alive_bonus``.
+      on the time limit), 0 on every other step: a cost for falling;
+    * ``roll_penalty``: ``-roll_weight * roll^2``, ``roll`` the torso's roll angle (rad): a cost
+      for rolling;
+    * ``extra_alive_bonus``: ``+extra_alive_bonus`` on every step, on top of the original's
+      ``alive_bonus``: a bonus for staying up.
 
-    All three at 0 give the original's reward exactly. ``info`` also holds
-    ``termination_reason`` (the first rule of ``TERMINATION_RULES`` that holds, or ``None``),
-    ``torso_position``, ``torso_orientation_rpy`` and ``time``.
+    Every weight of the reward is a constructor keyword (``REWARD_KEYWORDS``), a finite real
+    number >= 0 (the term carries the sign), whose default is the robot's class constant of the
+    same name in capitals (``ALIVE_BONUS``: the originals' ``25 Ts/Tf = 0.0625``;
+    ``FALL_PENALTY``, ``ROLL_WEIGHT``, ``EXTRA_ALIVE_BONUS``, ...); the env keeps each as the
+    attribute of its name. :attr:`ORIGINAL_REWARD_KWARGS`, the three added weights at 0, gives
+    the original's reward exactly (``gym.make(env_id, **LeggedRobotEnv.ORIGINAL_REWARD_KWARGS)``).
+    ``info`` also holds ``termination_reason`` (the first rule of ``TERMINATION_RULES`` that
+    holds, or ``None``), ``torso_position``, ``torso_orientation_rpy`` and ``time``.
 
-    The keywords (checked at construction, each with one line that names it and what it
-    accepts, :mod:`course_lib.envs._checks`): those of :class:`MujocoLessonEnv`;
-    ``stance_feedforward``, ``True`` or ``False`` (a ``bool`` or ``np.bool_``; ``None``: the
-    robot's ``STANCE_FEEDFORWARD``); ``fall_penalty``, ``roll_weight`` and ``extra_alive_bonus``,
-    finite real numbers >= 0 (``None``: the robot's ``FALL_PENALTY``, ``ROLL_WEIGHT``,
-    ``EXTRA_ALIVE_BONUS``).
+    The keywords, checked at construction, each with one line that names it and what it accepts
+    (:mod:`course_lib.envs._checks`): those of :class:`MujocoLessonEnv`; ``stance_feedforward``,
+    ``True`` or ``False`` (a ``bool`` or ``np.bool_``; ``None``: the robot's
+    ``STANCE_FEEDFORWARD``); ``reward_weights``, ``{keyword: value}`` for every name of
+    ``REWARD_KEYWORDS`` and no other (``TypeError`` otherwise), each value as above.
 
     The reset: the ``STAND_KEY`` keyframe, the joints at the drawn angles and velocities, the
     torso level, at rest but for the drawn horizontal velocity, above the origin at the height at
@@ -98,15 +108,21 @@ class LeggedRobotEnv(MujocoLessonEnv):
     ORIGINAL_REWARD_TERMS: tuple[str, ...] = ()
     ADDED_REWARD_TERMS = ADDED_REWARD_TERMS
     REWARD_TERMS: tuple[str, ...] = ()  # the original's terms, then the added ones (set per subclass)
+    #: The course's added terms' weights at 0: the keywords that give the original's reward exactly.
+    ORIGINAL_REWARD_KWARGS: dict[str, float] = {"fall_penalty": 0.0, "roll_weight": 0.0, "extra_alive_bonus": 0.0}
+    ORIGINAL_REWARD_KEYWORDS: tuple[str, ...] = ("alive_bonus",)  # the original's weights (the robot adds its own)
+    REWARD_KEYWORDS: tuple[str, ...] = ()  # the original's weights, then the added terms' (set per subclass)
 
     def __init_subclass__(cls, **kwargs):
         super().__init_subclass__(**kwargs)
         cls.REWARD_TERMS = (*cls.ORIGINAL_REWARD_TERMS, *cls.ADDED_REWARD_TERMS)
+        cls.REWARD_KEYWORDS = (*cls.ORIGINAL_REWARD_KEYWORDS, *cls.ORIGINAL_REWARD_KWARGS)
 
     RESET_OPTIONS: tuple[str, ...] = ()
     STAND_GAINS: tuple[float, float] = (40.0, 1.0)  # kp (N m/rad), kd (N m s/rad) of stand_pd_action
     STANCE_FEEDFORWARD = False  # add standing_torques() to the agent's torques by default
-    FALL_PENALTY = ROLL_WEIGHT = EXTRA_ALIVE_BONUS = 0.0  # the course's added terms' defaults (the robot sets them)
+    ALIVE_BONUS = 25.0 * SAMPLE_TIME / FINAL_TIME  # per step, the originals' 25 Ts/Tf: 25 for a full episode
+    FALL_PENALTY = ROLL_WEIGHT = EXTRA_ALIVE_BONUS = 0.0  # the course's added terms' defaults (the robot sets its own)
 
     def __init__(
         self,
@@ -115,19 +131,14 @@ class LeggedRobotEnv(MujocoLessonEnv):
         height: int = 480,
         camera: str | int | None = "track",
         stance_feedforward: bool | None = None,
-        fall_penalty: float | None = None,
-        roll_weight: float | None = None,
-        extra_alive_bonus: float | None = None,
+        *,
+        reward_weights: dict[str, float],
     ):
-        # None: the robot's own default (its class's STANCE_FEEDFORWARD, FALL_PENALTY, ...)
         name = type(self).__name__
-        if stance_feedforward is None:
+        if stance_feedforward is None:  # the robot's own default
             stance_feedforward = self.STANCE_FEEDFORWARD
         stance_feedforward = bool_keyword(name, "stance_feedforward", stance_feedforward)
-        fall_penalty = self.FALL_PENALTY if fall_penalty is None else fall_penalty
-        roll_weight = self.ROLL_WEIGHT if roll_weight is None else roll_weight
-        extra_alive_bonus = self.EXTRA_ALIVE_BONUS if extra_alive_bonus is None else extra_alive_bonus
-        self._set_added_reward(fall_penalty, roll_weight, extra_alive_bonus)  # checked before the model is loaded
+        self._set_reward_weights(reward_weights)  # checked before the model is loaded
         super().__init__(render_mode=render_mode, width=width, height=height, camera=camera)
         self.stance_feedforward = stance_feedforward
         m, d = self.model, self.data
@@ -144,7 +155,6 @@ class LeggedRobotEnv(MujocoLessonEnv):
         self.joint_ranges = m.jnt_range[joints].copy()
         self.total_mass = float(mujoco.mj_getTotalmass(m))
         self._dt = self.dt
-        self.alive_bonus = 25.0 * self._dt / self.FINAL_TIME
         n = len(self.JOINTS)
         self._previous_action = np.zeros(n)
         self._joint_index = (index_of(self._qpos), index_of(self._qvel))  # slices where the addresses are consecutive
@@ -171,17 +181,21 @@ class LeggedRobotEnv(MujocoLessonEnv):
         actuators = index_of(self._actuators)
         self._ctrl = d.ctrl[actuators] if isinstance(actuators, slice) else None  # where consecutive
 
-    # ------------------------------------------------------------------ the course's reward terms
-    def _set_added_reward(self, fall_penalty: float, roll_weight: float, extra_alive_bonus: float) -> None:
-        """Set the course's three reward weights, each a finite real number >= 0 (``TypeError`` or
-        ``ValueError`` naming the keyword otherwise)."""
-        for name, value in (
-            ("fall_penalty", fall_penalty),
-            ("roll_weight", roll_weight),
-            ("extra_alive_bonus", extra_alive_bonus),
-        ):
-            value = real_keyword(type(self).__name__, name, value, 0, note="0 leaves the original's reward")
-            setattr(self, name, value)
+    # ------------------------------------------------------------------ the reward's weights
+    def _set_reward_weights(self, weights: dict[str, float]) -> None:
+        """Set each weight of the reward (every name of ``REWARD_KEYWORDS``, no other) as the attribute
+        of its name: a finite real number >= 0 (``TypeError`` or ``ValueError`` naming the keyword
+        otherwise)."""
+        name = type(self).__name__
+        given, expected = set(weights), set(self.REWARD_KEYWORDS)
+        if given != expected:
+            raise TypeError(
+                f"{name}: reward_weights must name each of {', '.join(self.REWARD_KEYWORDS)} and no other; "
+                f"missing {sorted(expected - given)}, unknown {sorted(given - expected)}."
+            )
+        for key in self.REWARD_KEYWORDS:
+            note = "0 leaves the original's reward" if key in self.ORIGINAL_REWARD_KWARGS else ""
+            setattr(self, key, real_keyword(name, key, weights[key], 0, note=note))
 
     # ------------------------------------------------------------------ torso and joint readings
     @property

@@ -19,7 +19,7 @@ KNEE_SITES = tuple(f"{leg}_knee_site" for leg in LEGS)
 HEAD_SITE, TAIL_SITE = "head", "tail"
 FOOT_FORCE_SENSOR = "foot_force"  # the env's contact sensor on each foot: f"{leg}_foot_force"
 
-#: The course's additions to the original's reward (see ``LeggedRobotEnv``), as registered:
+#: The defaults of the course's additions to the original's reward (keywords of the same names, see ``LeggedRobotEnv``):
 FALL_PENALTY = 200.0  # paid once, on a step that ends the episode by a termination rule
 ROLL_WEIGHT = 20.0  # -ROLL_WEIGHT * roll^2 per step
 EXTRA_ALIVE_BONUS = 0.0  # per step, beside the original's alive bonus
@@ -101,17 +101,37 @@ class QuadrupedWalkEnv(LeggedRobotEnv):
     zero action holds for about 1 s. Actions outside ``[-1, 1]``, of the wrong shape, not
     real (complex, say) or not finite raise ``ValueError``.
 
-    **Reward** ``r = v_x + 25 Ts/Tf - 50 h_err^2 - 20 theta^2 - 0.02 sum_i u_i(t-1)^2``; each
-    term is in ``info`` with its sign, and the terms sum to the reward:
+    **Reward** ``r = v_x + 25 Ts/Tf - 50 h_err^2 - 20 theta^2 - 0.02 sum_i u_i(t-1)^2`` (the
+    original's), ``- 200 [terminated] - 20 roll^2`` (the course's additions, see
+    :class:`~course_lib.envs.legged.LeggedRobotEnv`). Every weight is a constructor keyword,
+    ``gym.make("course_lib/QuadrupedWalk-v0", height_weight=10)``, a finite real number >= 0
+    (the term carries the sign) whose default, given here, is the class constant of its name in
+    capitals (``HEIGHT_WEIGHT``, ...); the env keeps each as the attribute of its name. Each term
+    is in ``info`` with its sign, and the terms sum to the reward:
 
     * ``forward_velocity``: ``v_x``, the torso's forward velocity averaged over the step
-      (distance walked along x / Ts, m/s: a policy cannot score by shaking the torso);
-    * ``alive_bonus``: ``25 Ts/Tf = 0.0625`` per step, 25 for a full episode;
-    * ``height_penalty``: ``-50 h_err^2``, ``h_err = (z - DESIRED_HEIGHT) / DESIRED_HEIGHT``, the
-      scaled height error of the torso's centre of mass;
-    * ``pitch_penalty``: ``-20 theta^2``, ``theta`` the torso's pitch angle (rad);
-    * ``control_penalty``: ``-0.02 sum u^2`` over the 8 normalised torques of the step just
-      taken, the "previous action" ``u(t-1)`` of the observation that comes with the reward.
+      (distance walked along x / Ts, m/s: a policy cannot score by shaking the torso), the
+      speed bonus; unweighted, as in the original (the views plot this term as the speed);
+    * ``alive_bonus``: ``+alive_bonus`` per step, a bonus for staying up (``alive_bonus``,
+      default ``25 Ts/Tf = 0.0625``: 25 for a full episode);
+    * ``height_penalty``: ``-height_weight * h_err^2``, ``h_err = (z - DESIRED_HEIGHT) /
+      DESIRED_HEIGHT``, the scaled height error of the torso's centre of mass: a cost for
+      standing too high or too low (``height_weight``, default 50);
+    * ``pitch_penalty``: ``-pitch_weight * theta^2``, ``theta`` the torso's pitch angle (rad): a
+      cost for tilting nose up or down (``pitch_weight``, default 20);
+    * ``control_penalty``: ``-control_weight * sum u^2`` over the 8 normalised torques of the
+      step just taken, the "previous action" ``u(t-1)`` of the observation that comes with the
+      reward: a cost for effort (``control_weight``, default 0.02);
+    * ``fall_penalty``: ``-fall_penalty`` on a step that ends the episode by a termination
+      rule, else 0 (never on the time limit): a cost for falling (``fall_penalty``, default 200,
+      about the return of a good episode);
+    * ``roll_penalty``: ``-roll_weight * roll^2``, ``roll`` the torso's roll angle (rad): a cost
+      for rolling sideways (``roll_weight``, default 20);
+    * ``extra_alive_bonus``: ``+extra_alive_bonus`` per step, beside ``alive_bonus``
+      (``extra_alive_bonus``, default 0).
+
+    ``ORIGINAL_REWARD_KWARGS`` (``fall_penalty``, ``roll_weight`` and ``extra_alive_bonus`` at
+    0) gives the original's reward exactly.
 
     **Termination** (the original's rules; ``info["termination_reason"]`` names the first
     that holds, in this order, or is ``None``):
@@ -143,9 +163,10 @@ class QuadrupedWalkEnv(LeggedRobotEnv):
     **Arguments** (checked at construction, see :class:`~course_lib.envs.legged.LeggedRobotEnv`):
     ``render_mode="rgb_array"`` (offscreen rendering with the OpenGL backend ``import course_lib``
     chose for this computer, see :mod:`course_lib.rendering`), ``width``, ``height``, ``camera`` (default: the model's
-    ``track`` camera, which follows the torso from the side), ``stance_feedforward``,
-    ``fall_penalty``, ``roll_weight``, ``extra_alive_bonus`` (the course's reward terms, see
-    :class:`~course_lib.envs.legged.LeggedRobotEnv`).
+    ``track`` camera, which follows the torso from the side), ``stance_feedforward`` (default on),
+    and the reward's weights (``REWARD_KEYWORDS``, see **Reward**): ``alive_bonus``,
+    ``height_weight``, ``pitch_weight``, ``control_weight``, ``fall_penalty``, ``roll_weight``,
+    ``extra_alive_bonus``.
     """
 
     MODEL_FILE = "quadruped/scene.xml"
@@ -154,7 +175,10 @@ class QuadrupedWalkEnv(LeggedRobotEnv):
     ORIGINAL_REWARD_TERMS = ORIGINAL_REWARD_TERMS
     RESET_OPTIONS = ("joint_angles", "joint_velocities")
     STANCE_FEEDFORWARD = True
-    FALL_PENALTY, ROLL_WEIGHT, EXTRA_ALIVE_BONUS = FALL_PENALTY, ROLL_WEIGHT, EXTRA_ALIVE_BONUS
+    ORIGINAL_REWARD_KEYWORDS = ("alive_bonus", "height_weight", "pitch_weight", "control_weight")
+    # the reward's weights: the defaults of the keywords of the same names
+    HEIGHT_WEIGHT, PITCH_WEIGHT, CONTROL_WEIGHT = 50.0, 20.0, 0.02  # the original's
+    FALL_PENALTY, ROLL_WEIGHT, EXTRA_ALIVE_BONUS = FALL_PENALTY, ROLL_WEIGHT, EXTRA_ALIVE_BONUS  # the course's
     STAND_GAINS = (40.0, 1.0)  # kp (N m/rad), kd (N m s/rad) of stand_pd_action
     TORQUE_LIMIT = 10.0  # N m at |action| = 1
     STAND_HIP, STAND_KNEE = -0.8234, 1.6468  # rad, the original's initial angles
@@ -163,7 +187,6 @@ class QuadrupedWalkEnv(LeggedRobotEnv):
     ROLL_LIMIT, PITCH_LIMIT, YAW_LIMIT = 0.1745, 0.1745, 0.3491  # rad
     JOINT_ANGLE_NOISE = 0.05  # rad, uniform +/- at reset
     JOINT_VELOCITY_NOISE = 0.1  # rad/s, uniform +/- at reset
-    HEIGHT_WEIGHT, PITCH_WEIGHT, CONTROL_WEIGHT = 50.0, 20.0, 0.02
     # observation normalisation (see the table)
     LATERAL_SCALE = 1.0  # m
     LINEAR_VELOCITY_SCALE = 2.0  # m/s
@@ -172,6 +195,32 @@ class QuadrupedWalkEnv(LeggedRobotEnv):
     JOINT_VELOCITY_SCALE = 20.0  # rad/s
     # quaternion x, y, z at a tilt to the roll, pitch or yaw termination limit (about one axis)
     QUATERNION_SCALE = np.sin(np.array([ROLL_LIMIT, PITCH_LIMIT, YAW_LIMIT]) / 2.0)
+
+    def __init__(
+        self,
+        render_mode: str | None = None,
+        width: int = 640,
+        height: int = 480,
+        camera: str | int | None = "track",
+        stance_feedforward: bool | None = None,
+        alive_bonus: float = LeggedRobotEnv.ALIVE_BONUS,
+        height_weight: float = HEIGHT_WEIGHT,
+        pitch_weight: float = PITCH_WEIGHT,
+        control_weight: float = CONTROL_WEIGHT,
+        fall_penalty: float = FALL_PENALTY,
+        roll_weight: float = ROLL_WEIGHT,
+        extra_alive_bonus: float = EXTRA_ALIVE_BONUS,
+    ):
+        weights = {
+            "alive_bonus": alive_bonus,
+            "height_weight": height_weight,
+            "pitch_weight": pitch_weight,
+            "control_weight": control_weight,
+            "fall_penalty": fall_penalty,
+            "roll_weight": roll_weight,
+            "extra_alive_bonus": extra_alive_bonus,
+        }
+        super().__init__(render_mode, width, height, camera, stance_feedforward, reward_weights=weights)
 
     def _setup(self) -> None:
         m, site = self.model, mujoco.mjtObj.mjOBJ_SITE
@@ -385,9 +434,9 @@ class QuadrupedWalkEnv(LeggedRobotEnv):
         return {
             "forward_velocity": float(forward_velocity),
             "alive_bonus": self.alive_bonus,
-            "height_penalty": -self.HEIGHT_WEIGHT * height_error**2,
-            "pitch_penalty": -self.PITCH_WEIGHT * rpy[1] ** 2,
-            "control_penalty": -self.CONTROL_WEIGHT * float(np.add.reduce(action**2)),
+            "height_penalty": -self.height_weight * height_error**2,
+            "pitch_penalty": -self.pitch_weight * rpy[1] ** 2,
+            "control_penalty": -self.control_weight * float(np.add.reduce(action**2)),
         }
 
     def _reset_pose(self, rng, options: dict):

@@ -9,7 +9,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from ._checks import ActionChecker, real_keyword
+from ._checks import ActionChecker, choice_keyword, real_keyword
 
 __all__ = ["WaterTankEnv", "TankParameters", "watertank_requirement", "watertank_reward"]
 
@@ -58,7 +58,12 @@ def watertank_requirement(h0: float = 1.0, hf: float = 2.0):
     )
 
 
-def watertank_reward(h0: float = 1.0, hf: float = 2.0, weight: float = 10.0, method: str = "quadratic"):
+#: The lesson's reward: the requirement's penalty with this weight and method (the defaults of
+#: :class:`WaterTankEnv`'s ``penalty_weight`` and ``penalty_method``).
+PENALTY_WEIGHT, PENALTY_METHOD = 10.0, "quadratic"
+
+
+def watertank_reward(h0: float = 1.0, hf: float = 2.0, weight: float = PENALTY_WEIGHT, method: str = PENALTY_METHOD):
     """The reward the lesson trains on: generated from the requirement, weight 10, quadratic."""
     from ..rewards import generate_reward_function
 
@@ -100,8 +105,18 @@ class WaterTankEnv(gym.Env):
     not finite raises ``ValueError``.
 
     **Reward**: ``reward_fn(H(k+1), t(k+1))``, by default the reward generated from the
-    lesson's step-response requirement with weight 10 and the quadratic exterior penalty
-    (:func:`watertank_reward`): 0 inside the bound envelope, ``-10 * distance**2`` outside.
+    lesson's step-response requirement (:func:`watertank_reward`), ``-penalty_weight *
+    penalty(H, xmin(t), xmax(t))`` with the penalty method ``penalty_method``
+    (:mod:`course_lib.rewards.penalties`): a cost for leaving the requirement's bound envelope.
+    Both are constructor keywords (``REWARD_KEYWORDS``; the env keeps each as the attribute of
+    its name), ``gym.make("course_lib/WaterTank-v0", penalty_weight=1)``, whose defaults are the
+    class constants ``PENALTY_WEIGHT`` and ``PENALTY_METHOD``:
+
+    * ``penalty_weight``: a finite real number >= 0 (the term carries the sign), default 10;
+    * ``penalty_method``: ``"step"`` (``-penalty_weight`` outside the envelope), ``"quadratic"``
+      (the default: 0 inside the envelope, ``-penalty_weight * distance**2`` outside),
+      ``"hyperbolic"`` or ``"barrier"`` (with their parameters' defaults; another reward, with
+      other parameters, goes in as ``reward_fn``).
 
     **Info**: ``h`` (level after the step, m), ``t`` (time after the step, s), ``voltage``,
     ``xmin`` and ``xmax`` (the requirement's bounds at ``t``; present when the reward has
@@ -113,7 +128,9 @@ class WaterTankEnv(gym.Env):
     finite real numbers >= 0), ``reward_fn`` (any ``f(h, t) -> float``; ``None`` for the
     default), ``initial_level_noise`` (standard deviation of a Gaussian perturbation of the
     starting level, m, a finite real number >= 0; 0 by default, as in the original),
-    ``render_mode`` (``None``: the tank is plotted, not rendered).
+    ``render_mode`` (``None``: the tank is plotted, not rendered), ``penalty_weight`` and
+    ``penalty_method`` (the default reward's, see **Reward**; with a ``reward_fn`` they must keep
+    their defaults, which it replaces: ``ValueError`` otherwise).
     """
 
     metadata = {"render_modes": []}
@@ -122,6 +139,8 @@ class WaterTankEnv(gym.Env):
     MAX_STEPS = 100  # the registration's time limit
     FRAME_SKIP = 10  # RK4 steps per agent step
     REWARD_TERMS = ("reward_penalty",)
+    REWARD_KEYWORDS = ("penalty_weight", "penalty_method")
+    PENALTY_WEIGHT, PENALTY_METHOD = PENALTY_WEIGHT, PENALTY_METHOD  # the defaults of the keywords of the same names
     HISTORY = 5  # reference samples in the observation
 
     def __init__(
@@ -131,7 +150,11 @@ class WaterTankEnv(gym.Env):
         reward_fn: Callable[[float, float], float] | None = None,
         initial_level_noise: float = 0.0,
         render_mode: str | None = None,
+        penalty_weight: float = PENALTY_WEIGHT,
+        penalty_method: str = PENALTY_METHOD,
     ):
+        from ..rewards import PENALTY_METHODS
+
         name = type(self).__name__
         if render_mode is not None:
             raise ValueError(
@@ -142,7 +165,16 @@ class WaterTankEnv(gym.Env):
         if reward_fn is not None and not callable(reward_fn):
             raise TypeError(f"{name}: reward_fn must be a function f(h, t) -> float or None, got {reward_fn!r}.")
         noise = real_keyword(name, "initial_level_noise", initial_level_noise, 0, unit="m", note="a standard deviation")
-        self.reward_fn = reward_fn if reward_fn is not None else watertank_reward(self.h0, self.hf)
+        self.penalty_weight = real_keyword(name, "penalty_weight", penalty_weight, 0)
+        self.penalty_method = choice_keyword(name, "penalty_method", penalty_method, PENALTY_METHODS)
+        if reward_fn is not None and (self.penalty_weight, self.penalty_method) != (self.PENALTY_WEIGHT, self.PENALTY_METHOD):
+            raise ValueError(
+                f"{name}: penalty_weight and penalty_method shape the default reward, which reward_fn replaces; "
+                "give reward_fn or them, not both."
+            )
+        if reward_fn is None:
+            reward_fn = watertank_reward(self.h0, self.hf, self.penalty_weight, self.penalty_method)
+        self.reward_fn = reward_fn
         self.initial_level_noise = noise
         self.frame_skip = self.FRAME_SKIP
         p = TankParameters

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..envs.legged import LeggedRobotEnv
 from .record import WALKING_BAR, Bar, entry_point_of
 
 __all__ = [
@@ -178,8 +179,9 @@ def show_3d(model, trajectory, html_path=None, live: bool = False, height: int =
 
 #: The relative action noise of the walking bar's second pass (see :func:`simulate_legged`).
 BAR_ACTION_NOISE = 1e-6
-#: The legged envs' keywords that set the course's added reward terms to 0: the original's reward.
-ORIGINAL_REWARD_KWARGS = {"fall_penalty": 0.0, "roll_weight": 0.0, "extra_alive_bonus": 0.0}
+#: The legged envs' keywords that set the course's added reward terms to 0, the original's
+#: reward: the envs' own (:attr:`~course_lib.envs.legged.LeggedRobotEnv.ORIGINAL_REWARD_KWARGS`).
+ORIGINAL_REWARD_KWARGS = LeggedRobotEnv.ORIGINAL_REWARD_KWARGS
 
 
 def walking_report(runs: list[dict], mean_return: float, best_return: float, travel: float, max_falls: int) -> dict:
@@ -406,7 +408,7 @@ def walking_bar(max_falls: int, mean_return: float, best_return: float, travel: 
 def walking_record_fields(env_class, simulate, evaluate, observation_names, side_angle: str) -> dict:
     """The :class:`~course_lib.lessons.Lesson` keywords the walking lessons share: the env's
     registration, the lesson's ``simulate`` and ``evaluate``, the names (actions: the env's
-    joints; reward terms: the env's), the original's reward (:data:`ORIGINAL_REWARD_KWARGS`),
+    joints; reward terms: the env's), the original's reward (the env's ``ORIGINAL_REWARD_KWARGS``),
     and the recording's key plots (height, pitch and ``side_angle``, speed) following the torso."""
     return {
         "entry_point": entry_point_of(env_class),
@@ -416,7 +418,7 @@ def walking_record_fields(env_class, simulate, evaluate, observation_names, side
         "observation_names": observation_names,
         "action_names": env_class.JOINTS,
         "reward_terms": env_class.REWARD_TERMS,
-        "original_reward": ORIGINAL_REWARD_KWARGS,
+        "original_reward": env_class.ORIGINAL_REWARD_KWARGS,
         "plots": {
             "torso height (m)": ["torso/z"],
             f"torso pitch and {side_angle} (rad)": ["torso/pitch", f"torso/{side_angle}"],

@@ -14,12 +14,9 @@ from dataclasses import dataclass, field
 
 import gymnasium as gym
 
+from ..envs import entry_point_of  # a record's entry_point: how the env's registration names its class
+
 __all__ = ["Bar", "Lesson", "WALKING_BAR", "entry_point_of"]
-
-
-def entry_point_of(env_class) -> str:
-    """``"module:Class"``, how Gymnasium's registration names an env class (a record's ``entry_point``)."""
-    return f"{env_class.__module__}:{env_class.__qualname__}"
 
 
 def _words(value):
@@ -77,7 +74,7 @@ class Lesson:
 
     name: str
     title: str
-    env_id: str
+    env_id: str  # registered by course_lib.envs, which the next two must agree with
     entry_point: str  # the env's class, "module:Class", as Gymnasium registers it
     max_episode_steps: int  # the registration's time limit (Gymnasium's TimeLimit)
     algorithm: str  # the config file in course_lib/configs and the agent it builds
@@ -114,7 +111,7 @@ class Lesson:
 
     @property
     def env_spec(self) -> gym.envs.registration.EnvSpec:
-        """The env's Gymnasium registration, made from this record (see ``register_envs``)."""
+        """The env's Gymnasium registration, which :mod:`course_lib.envs` makes on import."""
         return gym.spec(self.env_id)
 
     def make_env(self, **kwargs) -> gym.Env:
