@@ -1,6 +1,9 @@
 """Every lesson's recorded reward terms sum to its recorded reward, and the reward-terms figure
-draws terms that sum to the reward it draws. Short episodes (60 steps at most) of the shipped
-agent and of an agent whose actions are all zero (which fells the walking robots)."""
+draws terms that sum to the reward it draws; a lesson record without a figure of its own draws
+that one. Short episodes (60 steps at most) of the shipped agent and of an agent whose actions
+are all zero (which fells the walking robots)."""
+
+import dataclasses
 
 import matplotlib
 
@@ -12,7 +15,8 @@ import pytest  # noqa: E402
 
 import course_lib  # noqa: E402, F401
 from course_lib import load_pretrained  # noqa: E402
-from course_lib.lessons import LESSONS  # noqa: E402
+from course_lib.lessons import LESSONS, Lesson  # noqa: E402
+from course_lib.lessons.record import RewardSumFigure  # noqa: E402
 from course_lib.viz import plots  # noqa: E402
 
 STEPS = 60
@@ -101,6 +105,30 @@ def test_the_lesson_s_own_figure_draws(lesson, runs):
             if total in lines and set(lesson.reward_terms) <= set(lines):
                 assert_lines_sum(ax, lesson.reward_terms, total)
     plt.close(fig)
+
+
+def test_a_record_without_its_own_figure_draws_the_reward_sum(lesson, runs):
+    given = {f.name: getattr(lesson, f.name) for f in dataclasses.fields(Lesson) if f.name != "plot_run"}
+    record = Lesson(**given)  # no plot_run given
+    assert record.plot_run == RewardSumFigure(lesson.reward_terms)
+    assert dataclasses.replace(record, reward_terms=lesson.reward_terms[:1]).plot_run.terms == lesson.reward_terms[:1]
+    fig = record.plot_run(runs["zero"])  # as `simulate --plot` draws it
+    top, bottom = fig.axes
+    assert "Reward terms" in top.get_title()
+    assert_lines_sum(top, lesson.reward_terms, "reward")
+    assert_lines_sum(bottom, lesson.reward_terms, "return")
+    generic = plots.plot_reward_sum(runs["zero"], lesson.reward_terms)
+    for ours, theirs in zip(fig.axes, generic.axes, strict=True):
+        assert drawn(ours).keys() == drawn(theirs).keys()
+        for gid, values in drawn(theirs).items():
+            np.testing.assert_array_equal(drawn(ours)[gid], values)
+    plt.close("all")
+
+
+def test_a_record_s_own_figure_stays_its_own(lesson):
+    assert dataclasses.replace(lesson, plot_run=None).plot_run == RewardSumFigure(lesson.reward_terms)
+    with pytest.raises(TypeError, match="plot_run"):
+        dataclasses.replace(lesson, plot_run="plot_gait")
 
 
 def test_a_term_left_out_is_refused():

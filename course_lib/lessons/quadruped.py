@@ -26,6 +26,8 @@ __all__ = [
     "evaluate",
     "StandingController",
     "ZeroTorque",
+    "STAGE_ONE_WALKER",
+    "stage_one_walker",
     "trajectory_of",
     "record_episode",
     "reward_breakdown",
@@ -100,6 +102,40 @@ class ZeroTorque:
 
     def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
         return np.zeros(len(JOINTS), dtype=np.float32), None
+
+
+#: The first-stage walker the shipped ``quadruped_ddpg`` grew from, under the pretrained folder
+#: (``pretrained/stages/README.md`` says how it was made).
+STAGE_ONE_WALKER = "stages/quadruped_ddpg_original_reward.zip"
+_STAGE_ONE_RUN = "runs/quadruped_ddpg_original_seed0"
+_STAGE_ONE_COMMAND = f"python -m course_lib train quadruped --seed 0 --original-reward --run-dir {_STAGE_ONE_RUN} --no-progress"
+
+
+def stage_one_walker(env: gym.Env | None = None):
+    """The first-stage walker that the shipped agent grew from: DDPG trained on the original's
+    reward (no fall penalty, no roll term) to the original's stop value; it walks at about 1 m/s
+    and falls in about 3 of 10 resets. Loaded on the CPU from :data:`STAGE_ONE_WALKER` in
+    ``pretrained_dir()``, as :func:`~course_lib.pretrained.load_pretrained` loads the shipped
+    agents (``env``: to train it further). A missing file raises ``FileNotFoundError`` with one
+    line: restore it from the repository, or train it again with the command given and copy the
+    run's ``final.zip`` there."""
+    from ..agents.builders import ALGORITHMS, configure_loaded
+    from ..pretrained import pretrained_dir
+
+    path = pretrained_dir() / STAGE_ONE_WALKER
+    if not path.is_file():
+        raise FileNotFoundError(
+            f"{path} is missing: restore it from the repository (pretrained/{STAGE_ONE_WALKER}), "
+            f"or train it again with `{_STAGE_ONE_COMMAND}` and copy {_STAGE_ONE_RUN}/final.zip there "
+            "(pretrained/stages/README.md)."
+        )
+    model = ALGORITHMS[QUADRUPED.algorithm].load(path, env=env, device="cpu")
+    return configure_loaded(
+        model,
+        getattr(model, "gradient_threshold", 1.0),
+        getattr(model, "actor_learning_rate", None),
+        getattr(model, "critic_learning_rate", None),
+    )
 
 
 # ----------------------------------------------------------------------------------------------

@@ -4,7 +4,9 @@ Each lesson module (``ball_balance``, ``quadruped``, ...) defines its :class:`Le
 its end and lists them in ``LESSON_RECORDS``; :mod:`course_lib.lessons` collects them. The CLI,
 the README table, the benchmarks, the tests and the notebooks read the record and call through
 it (``lesson.make_env()``, ``lesson.evaluate(agent)``, ``lesson.simulate(agent)``,
-``lesson.plot_run(run)``), so a new lesson needs no list edited anywhere else.
+``lesson.plot_run(run)``), so a new lesson needs no list edited anywhere else, and no figure of
+its own: a record without ``plot_run`` draws the reward and its terms
+(:func:`~course_lib.viz.plots.plot_reward_sum`).
 """
 
 from __future__ import annotations
@@ -16,7 +18,7 @@ import gymnasium as gym
 
 from ..envs import entry_point_of  # a record's entry_point: how the env's registration names its class
 
-__all__ = ["Bar", "Lesson", "WALKING_BAR", "entry_point_of"]
+__all__ = ["Bar", "Lesson", "RewardSumFigure", "WALKING_BAR", "entry_point_of"]
 
 
 def _words(value):
@@ -57,6 +59,53 @@ WALKING_BAR = (
 )
 
 
+class RewardSumFigure:
+    """The figure of a record that has none of its own: ``plot_reward_sum(run, terms)``, the reward
+    of the episode and its signed terms per step and summed (:func:`course_lib.viz.plots.plot_reward_sum`)."""
+
+    def __init__(self, terms: tuple[str, ...]):
+        self.terms = tuple(terms)
+
+    def __call__(self, run: dict):
+        from ..viz.plots import plot_reward_sum
+
+        return plot_reward_sum(run, self.terms)
+
+    def __eq__(self, other) -> bool:
+        return isinstance(other, RewardSumFigure) and other.terms == self.terms
+
+    def __hash__(self) -> int:
+        return hash(self.terms)
+
+    def __repr__(self) -> str:
+        return f"RewardSumFigure({self.terms!r})"
+
+
+class _PlotRun:
+    """The record's ``plot_run`` field: the function the record was given, or, where it was given
+    none (``None``, the default), a :class:`RewardSumFigure` of the record's ``reward_terms``.
+
+    Either way ``lesson.plot_run(run)`` draws the figure of a recorded episode. A
+    :class:`RewardSumFigure` given back (as ``dataclasses.replace`` does) is stored as ``None``,
+    so that the fallback always follows the record's own ``reward_terms``; a value that is
+    neither ``None`` nor callable raises ``TypeError``.
+    """
+
+    def __set_name__(self, owner, name: str):
+        self._slot = f"_{name}"
+
+    def __get__(self, record, owner=None):
+        if record is None:
+            return None  # the dataclass field's default
+        own = record.__dict__.get(self._slot)
+        return own if own is not None else RewardSumFigure(record.reward_terms)
+
+    def __set__(self, record, value):
+        if value is not None and not callable(value):
+            raise TypeError(f"plot_run must be a function of a recorded episode, or None, not {type(value).__name__}.")
+        record.__dict__[self._slot] = None if isinstance(value, RewardSumFigure) else value
+
+
 @dataclass(frozen=True)
 class Lesson:
     """One lesson: its env, agent, shipped weights, bar, names and views.
@@ -67,7 +116,9 @@ class Lesson:
       with a boolean ``passed``; ``stop_early`` ends it at the first failure, for checks during
       training); call it as :meth:`evaluate`;
     * ``simulate(agent, env=None, seed=0) -> dict``: one recorded greedy episode;
-    * ``plot_run(run)``: the figure of such an episode;
+    * ``plot_run(run)``: the figure of such an episode; optional: a record given none (``None``)
+      draws ``plot_reward_sum(run, reward_terms)``, the reward and its signed terms over time
+      (:class:`RewardSumFigure`), and ``lesson.plot_run(run)`` works for every record;
     * ``baseline(steps) -> (config, TrainingOptions)``: ES-RL lessons, plain TD3 with the same
       networks for ``steps`` env steps (``python -m course_lib baseline``).
     """
@@ -83,11 +134,11 @@ class Lesson:
     bar: Bar
     check: Callable
     simulate: Callable
-    plot_run: Callable
     observation_names: tuple[str, ...]
     action_names: tuple[str, ...]
     reward_terms: tuple[str, ...]  # the keys of the reward terms in ``info`` (they sum to the reward)
     training_minutes: tuple[float, float]  # training the agent on 2 CPU cores: typical, worst case
+    plot_run: Callable | None = _PlotRun()  # the figure of a run; None (the default): RewardSumFigure(reward_terms)
     training_kind: str = "sb3"  # "sb3": one SB3 off-policy agent (train); "es": the ES-RL loop (train_es)
     original_reward: dict | None = None  # env keywords that give the original example's reward, where the course adds terms
     baseline: Callable | None = None

@@ -70,7 +70,7 @@ class Trajectory:
         ``(T, nq)`` generalised positions, one row per step.
     series:
         Named time series aligned with ``times``: ``(T,)`` or ``(T, k)`` arrays.  Names may contain
-        ``/`` to group them, e.g. ``"obs/ball_x"``, ``"action/tau1"``, ``"reward/R_ball"``.
+        ``/`` to group them, e.g. ``"obs/ball_x"``, ``"action/tau1"``, ``"reward/ball_reward"``.
     paths:
         Named 3-D paths, ``(N, 3)`` arrays of world points (``N`` need not equal ``T``; when it does,
         viewers may animate the current point).

@@ -19,7 +19,7 @@ entity                              content
                                     point per step, ``world/paths/<name>/current`` follows it
                                     (``Points3D``)
 ``<series name>``                   every named time series as ``Scalars`` on ``time``, entity path =
-                                    name, e.g. ``obs/ball_x``, ``action/tau1``, ``reward/R_ball``
+                                    name, e.g. ``obs/ball_x``, ``action/tau1``, ``reward/ball_reward``
 ==================================  ==================================================================
 
 Only a file sink is used, so nothing tries to spawn or connect to a viewer.  :func:`read_rrd` reads
