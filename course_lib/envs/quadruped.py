@@ -98,8 +98,8 @@ class QuadrupedWalkEnv(LeggedRobotEnv):
     plus (``stance_feedforward=True``, the default) the constant torques that hold the stand pose
     (:meth:`standing_torques`), like lesson 1's gravity compensation; the motors limit the sum to
     +/-10 N m. Without the feed-forward a zero action collapses the robot in 0.2 s; with it a
-    zero action holds for about 1 s. Actions outside ``[-1, 1]``, of the wrong shape, not
-    real (complex, say) or not finite raise ``ValueError``.
+    zero action holds for about 0.8 s (then ``pitch_out_of_bounds``). Actions outside
+    ``[-1, 1]``, of the wrong shape, not real (complex, say) or not finite raise ``ValueError``.
 
     **Reward** ``r = v_x + 25 Ts/Tf - 50 h_err^2 - 20 theta^2 - 0.02 sum_i u_i(t-1)^2`` (the
     original's), ``- 200 [terminated] - 20 roll^2`` (the course's additions, see
@@ -158,7 +158,7 @@ class QuadrupedWalkEnv(LeggedRobotEnv):
     10 N m limit. With zero torques the robot collapses (``fallen`` after about 0.2 s);
     :meth:`stand_pd_action` (``STAND_GAINS``: ``kp = 40`` N m/rad, ``kd = 1`` N m s/rad) with
     those torques as feedforward holds it at 0.500 m for the whole episode from random resets,
-    with a return of about 17.4 (``models/quadruped/README.md`` has the measurements).
+    with a return of about 24 (``models/quadruped/README.md`` has the measurements).
 
     **Arguments** (checked at construction, see :class:`~course_lib.envs.legged.LeggedRobotEnv`):
     ``render_mode="rgb_array"`` (offscreen rendering with the OpenGL backend ``import course_lib``
