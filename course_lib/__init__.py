@@ -51,7 +51,7 @@ _LAZY = {
     "train": "training",
 }
 #: The subpackages and modules that load at their first use as an attribute (``course_lib.lessons``).
-_SUBMODULES = ("agents", "envs", "lessons", "pretrained", "rendering", "rewards", "torch_setup", "training", "viz")
+_SUBMODULES = ("agents", "envs", "lessons", "pretrained", "rendering", "rewards", "settings", "torch_setup", "training", "viz")
 
 
 def __getattr__(name: str):

@@ -8,6 +8,10 @@ Examples::
     python -m course_lib train watertank --seed 0      # trains, checkpoints under runs/
     python -m course_lib train watertank --seed 0 --resume
     python -m course_lib train watertank --seed 0 --publish   # and ships it to pretrained/
+
+The environment variables the commands read (``COURSE_SHORT``, ``COURSE_TORCH_THREADS``,
+``COURSE_PORTABLE_FLOATS``, ``COURSE_PRETRAINED_DIR``, ``RAY_ADDRESS``) are described in
+:mod:`course_lib.settings`; a value the course cannot use is a one-line error, as a bad option is.
 """
 
 from __future__ import annotations
@@ -22,6 +26,7 @@ import time
 import warnings
 import zipfile
 
+from . import settings
 from .torch_setup import MAX_THREADS
 
 __all__ = ["main"]
@@ -71,6 +76,15 @@ def _lesson(name: str):
     if name not in LESSONS:
         raise SystemExit(f"error: unknown lesson {name!r}. Lessons: {', '.join(LESSONS)} (see `python -m course_lib list`).")
     return LESSONS[name]
+
+
+def _training_env_kwargs(lesson, **kwargs) -> dict:
+    """The keywords of the env that ``lesson``'s agent trains on: the record's ``env_kwargs``,
+    then ``kwargs`` (the command line's), as :meth:`~course_lib.lessons.record.Lesson.make_env`
+    merges them. ``gym.make(lesson.env_id, **keywords)`` is ``lesson.make_env(**kwargs)``'s env:
+    the agent's, and the env of every worker that evaluates an ES population (which makes its
+    envs from the id and these keywords)."""
+    return {**(lesson.env_kwargs or {}), **kwargs}
 
 
 def _load_agent(lesson, agent_arg: str):
@@ -216,7 +230,8 @@ def cmd_evaluate(args) -> int:
 def cmd_train(args) -> int:
     from .agents.builders import agent_algorithm, build_agent
     from .pretrained import library_versions, publish
-    from .training import ESTrainingOptions, Evaluator, TrainingOptions, short_mode, train, train_es
+    from .torch_setup import portable_floats_set
+    from .training import ESTrainingOptions, Evaluator, TrainingOptions, train, train_es
     from .training.checkpoints import save_final
 
     lesson = _lesson(args.lesson)
@@ -231,13 +246,20 @@ def cmd_train(args) -> int:
         )
     if args.confirm and not args.until_bar:
         raise SystemExit("error: --confirm N adds resets to --until-bar's check; give --until-bar as well.")
-    if args.ray_address:
-        _check_ray_address(args.ray_address)
-    env_kwargs = {}
+    short = settings.short_mode()  # read once, before anything is built
+    if args.publish:
+        settings.pretrained_dir()  # where the agent goes: a bad folder is refused now, not after training
+    ray_address, named_by = args.ray_address, "--ray-address"
+    if ray_address is None and kind == "es":  # $RAY_ADDRESS is the option's default
+        ray_address, named_by = settings.ray_address(), f"${settings.RAY_ADDRESS_VARIABLE}"
+    if ray_address:
+        _check_ray_address(ray_address, named_by)
+    cli_env_kwargs = {}
     if args.original_reward:
         if lesson.original_reward is None:
             raise SystemExit(f"error: --original-reward is for the legged lessons; {lesson.name!r} has the original's reward.")
-        env_kwargs = dict(lesson.original_reward)
+        cli_env_kwargs = dict(lesson.original_reward)
+    env_kwargs = _training_env_kwargs(lesson, **cli_env_kwargs)  # the agent's env and every ES worker's
     if args.init_from:  # a warm start's own agent options (slower learning rates, say) replace the config's
         init = pathlib.Path(args.init_from)
         if not init.is_file():
@@ -256,7 +278,7 @@ def cmd_train(args) -> int:
                 f"with lesson {lesson.name!r}'s network sizes."
             ) from None
         config["es"] = {**config.get("es", {}), **config.get("warm_start_es", {})}
-    if args.publish and short_mode():
+    if args.publish and short:
         raise SystemExit("error: --publish is refused in short mode, whose agents are not trained: unset COURSE_SHORT.")
     run_dir = pathlib.Path(args.run_dir or f"runs/{lesson.pretrained}_seed{args.seed}")
     args.checkpoint_dir = run_dir  # for the message of an interrupted run
@@ -295,8 +317,8 @@ def cmd_train(args) -> int:
         es = {**config["es"], "seed": args.seed, "progress_bar": not args.no_progress, "verbose": 1 if args.no_progress else 0}
         if args.max_episodes is not None:
             es["max_generations"] = args.max_episodes
-        if args.ray_address:  # the results do not depend on the backend (every backend gives the same)
-            es.update(parallel_backend="ray", ray_address=args.ray_address)
+        if ray_address:  # the results do not depend on the backend (every backend gives the same)
+            es.update(parallel_backend="ray", ray_address=ray_address)
             if args.workers is not None:
                 es["num_workers"] = max(1, args.workers)
         elif args.workers is not None:
@@ -310,6 +332,7 @@ def cmd_train(args) -> int:
             resume=args.resume,
             overwrite=args.overwrite,
             stop_condition=stop_condition,
+            short=short,
         )
     else:
         if args.max_episodes is not None:
@@ -317,12 +340,6 @@ def cmd_train(args) -> int:
         options = TrainingOptions.from_dict(config["training"])
         evaluator = Evaluator.from_dict(config["evaluator"]) if config.get("evaluator") else None
         progress = not args.no_progress
-        callbacks = []
-        warmup = int(config.get("warm_start", {}).get("critic_warmup_steps", 0)) if args.init_from else 0
-        if warmup:
-            from .training import CriticWarmup
-
-            callbacks.append(CriticWarmup(warmup))
         result = train(
             agent,
             options=options,
@@ -332,7 +349,7 @@ def cmd_train(args) -> int:
             overwrite=args.overwrite,
             progress_bar=progress,
             stop_condition=stop_condition,
-            callbacks=callbacks,
+            short=short,
         )
     wall = time.perf_counter() - t0
     saved_in = save_final(agent, result, run_dir)  # elsewhere, with a warning, where run_dir cannot be written
@@ -363,7 +380,7 @@ def cmd_train(args) -> int:
             "wall_time_this_run_s": round(wall, 1),
             "stop_reason": result.stop_reason,
             "versions": library_versions(),
-            "portable_floats": os.environ.get("MKL_CBWR", "").upper() == "COMPATIBLE",
+            "portable_floats": portable_floats_set(),
             "evaluation": report,
             "bar": lesson.bar.description,
             "trained_on": time.strftime("%Y-%m-%d"),
@@ -429,7 +446,12 @@ def cmd_baseline(args) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = _Parser(prog="python -m course_lib", description="rl-course lessons: train, simulate and evaluate agents.")
+    parser = _Parser(
+        prog="python -m course_lib",
+        description="rl-course lessons: train, simulate and evaluate agents.",
+        epilog="environment variables: COURSE_SHORT, COURSE_TORCH_THREADS, COURSE_PORTABLE_FLOATS, COURSE_PRETRAINED_DIR, "
+        "RAY_ADDRESS (see course_lib/settings.py)",
+    )
     sub = parser.add_subparsers(dest="command", required=True)
     sub.add_parser("list", help="list the lessons").set_defaults(func=cmd_list)
 
@@ -484,7 +506,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--ray-address",
         metavar="HOST:PORT",
         help="ES-TD3: evaluate the population on this Ray cluster (started with `ray start --head`); "
-        "with --workers, that many Ray workers",
+        "with --workers, that many Ray workers (default: $RAY_ADDRESS, where set)",
     )
     p.add_argument(
         "--until-bar",
@@ -534,19 +556,21 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _check_ray_address(address: str) -> None:
-    """Exit with one line, within seconds, unless Ray is installed and ``address`` answers."""
+def _check_ray_address(address: str, named_by: str = "--ray-address") -> None:
+    """Exit with one line, within seconds, unless Ray is installed and ``address`` answers;
+    ``named_by``: the option or the variable that named it, as the messages say."""
     import importlib.util
 
     if importlib.util.find_spec("ray") is None:
+        leave_out = f"unset {named_by[1:]}" if named_by.startswith("$") else f"leave {named_by} out"
         raise SystemExit(
-            "error: --ray-address needs Ray, an optional dependency: `pip install ray`, or leave --ray-address out "
-            "(--workers N evaluates on this machine's cores)."
+            f"error: {named_by} names a Ray cluster, which needs Ray, an optional dependency: `pip install ray`, or "
+            f"{leave_out} (--workers N evaluates on this machine's cores)."
         )
     from .training.parallel import check_ray_address
 
     try:
-        check_ray_address(address, named_by="--ray-address")
+        check_ray_address(address, named_by=named_by)
     except (ConnectionError, ValueError) as exc:
         raise SystemExit(f"error: {_one_line(exc)}") from None
 
@@ -578,7 +602,7 @@ def _run(args) -> int:
     try:
         configure_torch(getattr(args, "threads", None), portable_floats=getattr(args, "portable_floats", None))
     except ValueError as exc:  # a bad $COURSE_TORCH_THREADS or $COURSE_PORTABLE_FLOATS (the options are checked by the parser)
-        raise SystemExit(f"error: {exc}") from None
+        raise SystemExit(f"error: {_one_line(exc)}") from None
     import course_lib  # noqa: F401  (registers the environments)
     from course_lib.training import CheckpointError
     from course_lib.training.checkpoints import CheckpointWarning
@@ -595,6 +619,8 @@ def _run(args) -> int:
     try:
         return args.func(args)
     except CheckpointError as exc:
+        raise SystemExit(f"error: {_one_line(exc)}") from None
+    except settings.SettingError as exc:  # an environment variable the command reads (see course_lib.settings)
         raise SystemExit(f"error: {_one_line(exc)}") from None
     except ConnectionError as exc:  # a Ray cluster that went away, or that Ray itself could not join
         raise SystemExit(f"error: {_one_line(exc)}") from None

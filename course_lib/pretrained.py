@@ -14,9 +14,10 @@ from __future__ import annotations
 
 import hashlib
 import json
-import os
 import pathlib
 import platform
+
+from . import settings
 
 __all__ = ["PretrainedError", "pretrained_dir", "load_manifest", "load_pretrained", "sha256_of", "library_versions", "publish"]
 
@@ -32,11 +33,9 @@ RETRAIN = "python -m course_lib train <lesson> --publish"
 
 
 def pretrained_dir() -> pathlib.Path:
-    """The ``pretrained/`` folder (``COURSE_PRETRAINED_DIR`` overrides it)."""
-    override = os.environ.get("COURSE_PRETRAINED_DIR")
-    if override:
-        return pathlib.Path(override)
-    return pathlib.Path(__file__).resolve().parent.parent / "pretrained"
+    """The ``pretrained/`` folder: the repository's, or the one ``$COURSE_PRETRAINED_DIR`` names
+    (:func:`course_lib.settings.pretrained_dir`; a :class:`ValueError` where it names a file)."""
+    return settings.pretrained_dir()
 
 
 def sha256_of(path) -> str:
@@ -50,11 +49,9 @@ def sha256_of(path) -> str:
 def _restore(retrain: str | None = None) -> str:
     """What to do about a broken ``manifest.json``: restore it, or train again (``retrain``: the
     command for the one agent concerned; else every lesson's)."""
-    where = ""
-    if os.environ.get("COURSE_PRETRAINED_DIR"):
-        where = (
-            f" (COURSE_PRETRAINED_DIR is set to {os.environ['COURSE_PRETRAINED_DIR']}; unset it for the repository's pretrained/)"
-        )
+    where, folder = "", pretrained_dir()
+    if folder != settings.REPOSITORY_PRETRAINED_DIR:
+        where = f" ({settings.PRETRAINED_VARIABLE} is set to {folder}; unset it for the repository's pretrained/)"
     again = f"retrain it: {retrain}" if retrain else f"retrain and publish the agents with `{RETRAIN}`"
     return f"restore pretrained/manifest.json from the repository (`git checkout -- pretrained/manifest.json`){where}, or {again}"
 

@@ -4,69 +4,61 @@ the test setup and the ES worker processes (importing ``course_lib`` changes not
 **Portable floats.** Torch's matrix products run in MKL, which picks its code path by the CPU:
 the same seed's training then differs between an Intel and an AMD machine in the last digits
 from the first updates on (an AMD EPYC gave -126.13943654438481 where an Intel Xeon gave
--126.13943684240803 for the same TD3 episode), and the difference grows over a long run. MKL's
-conditional numerical reproducibility mode ``MKL_CBWR=COMPATIBLE`` takes one code path on every
-x86 CPU: both machines gave -126.13943645497784 for that episode. It costs speed: 1.2 to 2.4
-times the time per gradient update (``benchmarks/portable_floats.py``), so it is not the
-default; ``portable_floats=True`` (or ``COURSE_PORTABLE_FLOATS=1``, or the CLI's
-``--portable-floats``) turns it on. MKL reads the setting once, at its first use: it must be
-chosen before the first matrix product of the process, which :func:`configure_torch` (the first
-thing the CLI and the notebooks do with torch) is.
+-126.13943684240803 for the same TD3 episode, of an earlier version of the golden tests' TD3 run),
+and the difference grows over a long run. MKL's conditional numerical reproducibility mode
+``MKL_CBWR=COMPATIBLE`` takes one code path on every x86 CPU: both machines gave
+-126.13943645497784 for that episode. It costs speed: 1.2 to 2.4 times the time per gradient
+update (``benchmarks/portable_floats.py``), so it is not the default; ``portable_floats=True``
+(or ``COURSE_PORTABLE_FLOATS=1``, or the CLI's ``--portable-floats``) turns it on. MKL reads the
+setting once, at its first use: it must be chosen before the first matrix product of the
+process, which :func:`configure_torch` (the first thing the CLI and the notebooks do with torch)
+is.
+
+The course's environment variables are read in :mod:`course_lib.settings`.
 """
 
 from __future__ import annotations
 
 import os
 
+from . import settings
+from .settings import MAX_THREADS, PORTABLE_VARIABLE, THREADS_VARIABLE
+
 __all__ = [
     "configure_torch",
     "environment_portable_floats",
     "environment_threads",
+    "portable_floats_set",
     "MAX_THREADS",
     "PORTABLE_VARIABLE",
     "THREADS_VARIABLE",
 ]
 
-#: The environment variable that chooses the torch thread count when ``threads`` is not given.
-THREADS_VARIABLE = "COURSE_TORCH_THREADS"
-#: The most threads asked of torch (its thread pools crash at some ten thousand).
-MAX_THREADS = 1024
-#: The environment variable that turns portable floats on when ``portable_floats`` is not given.
-PORTABLE_VARIABLE = "COURSE_PORTABLE_FLOATS"
 #: MKL's setting for one code path on every x86 CPU, and the variable MKL reads it from.
 MKL_PORTABLE, MKL_VARIABLE = "COMPATIBLE", "MKL_CBWR"
 
 
 def environment_portable_floats() -> bool:
     """Does ``$COURSE_PORTABLE_FLOATS`` ask for portable floats? (``1``/``true``/``yes``/``on``,
-    or ``0``/``false``/``no``/``off``/unset); :class:`ValueError` for anything else."""
-    raw = os.environ.get(PORTABLE_VARIABLE, "").strip().lower()
-    if raw in ("", "0", "false", "no", "off"):
-        return False
-    if raw in ("1", "true", "yes", "on"):
-        return True
-    raise ValueError(f"{PORTABLE_VARIABLE}={raw!r} is neither on nor off: set it to 1 or 0, or unset it.")
+    or ``0``/``false``/``no``/``off``/unset); :class:`ValueError` for anything else
+    (:func:`course_lib.settings.portable_floats`)."""
+    return settings.portable_floats()
 
 
 def environment_threads() -> int:
-    """The thread count that ``$COURSE_TORCH_THREADS`` asks for: 1 where it is unset or empty.
+    """The thread count that ``$COURSE_TORCH_THREADS`` asks for: 1 where it is unset or empty
+    (:func:`course_lib.settings.torch_threads`).
 
     Raises :class:`ValueError`, naming the variable and what it takes, for anything but a whole
     number from 1 to :data:`MAX_THREADS`.
     """
-    raw = os.environ.get(THREADS_VARIABLE, "").strip()
-    if not raw:
-        return 1
-    try:
-        threads = int(raw)
-    except ValueError:
-        threads = 0
-    if not 1 <= threads <= MAX_THREADS:
-        raise ValueError(
-            f"{THREADS_VARIABLE}={raw!r} is not a number of threads: set it to a whole number from 1 to {MAX_THREADS} "
-            "(1 is the fastest for the course's networks), or unset it."
-        )
-    return threads
+    return settings.torch_threads()
+
+
+def portable_floats_set() -> bool:
+    """Is ``MKL_CBWR=COMPATIBLE`` set for this process (by :func:`configure_torch` or the user),
+    the portable floats that a published agent's record states?"""
+    return os.environ.get(MKL_VARIABLE, "").strip().upper() == MKL_PORTABLE
 
 
 def configure_torch(threads: int | None = None, flush_denormal: bool = True, portable_floats: bool | None = None) -> int:
@@ -74,14 +66,15 @@ def configure_torch(threads: int | None = None, flush_denormal: bool = True, por
     floats; returns the thread count.
 
     * ``threads``: torch's intra-op threads; by default ``$COURSE_TORCH_THREADS``, else 1
-      (:func:`environment_threads`, the one place that reads the variable). The
+      (:func:`environment_threads`, read only where ``threads`` is not given). The
       course's networks are small: one thread trains them faster than several that compete for
       the same cores (see ``benchmarks/README.md``), and leaves the other cores to the envs.
     * ``flush_denormal``: count subnormal floats (below 1.2e-38) as zero. Weight decay (the
       biped's L2 regularisation) drives unused weights into that range, where the CPU's float
       arithmetic is many times slower (a biped critic's forward pass took 83 ms instead of 6 ms).
     * ``portable_floats``: the same floats on every x86 CPU, at a cost in speed (see the module
-      docstring); by default ``$COURSE_PORTABLE_FLOATS``. It sets ``MKL_CBWR=COMPATIBLE`` for
+      docstring); by default ``$COURSE_PORTABLE_FLOATS`` (read only where ``portable_floats`` is
+      not given). It sets ``MKL_CBWR=COMPATIBLE`` for
       this process and the processes it starts, and has an effect only before the process's
       first matrix product. A ``MKL_CBWR`` set by the user is kept; one that contradicts
       ``portable_floats=True`` is a :class:`ValueError`.

@@ -134,6 +134,47 @@ def test_the_quadrupeds_warm_start_is_a_stage_of_the_es_loop(tmp_path, monkeypat
         main(["train", "quadruped", "--workers", "0", "--run-dir", str(tmp_path / "stage1")])
 
 
+class _Captured(Exception):
+    """Stops the CLI at the start of ES training, once the trainer has been looked at."""
+
+
+@pytest.mark.parametrize("original_reward", [False, True], ids=["course-reward", "original-reward"])
+def test_the_es_workers_build_the_lessons_env(tmp_path, monkeypatch, original_reward):
+    """The envs that evaluate an ES population are the lesson's: its record's env_kwargs, then
+    the command line's (--original-reward's), as ``lesson.make_env`` merges them."""
+    import dataclasses
+
+    from course_lib.lessons import LESSONS
+    from course_lib.training import ESTrainer
+
+    monkeypatch.setenv("COURSE_SHORT", "1")
+    record = {"stance_feedforward": True, "fall_penalty": 7.5}  # the biped's defaults: False, 200
+    lesson = dataclasses.replace(LESSONS["biped"], env_kwargs=record)
+    monkeypatch.setitem(LESSONS, "biped", lesson)
+    seen = {}
+
+    def look(trainer, resume=False, overwrite=False):
+        seen["env_fn"], seen["agent_env"] = trainer.env_fn, trainer.agent.get_env().envs[0]
+        raise _Captured
+
+    monkeypatch.setattr(ESTrainer, "train", look)
+    argv = ["train", "biped", "--workers", "0", "--run-dir", str(tmp_path / "run"), "--no-progress"]
+    with pytest.raises(_Captured):
+        main([*argv, "--original-reward"] if original_reward else argv)
+    cli = dict(lesson.original_reward) if original_reward else {}
+    expected = {**record, **cli}  # --original-reward's fall_penalty=0 wins over the record's
+    env, reference = seen["env_fn"](), lesson.make_env(**cli)
+    try:
+        assert env.unwrapped.stance_feedforward is True
+        assert env.unwrapped.fall_penalty == (0.0 if original_reward else 7.5)
+        assert {k: env.spec.kwargs[k] for k in expected} == expected
+        assert env.spec.kwargs == reference.spec.kwargs
+        assert seen["agent_env"].unwrapped.spec.kwargs == env.spec.kwargs  # the agent's own env: the same
+    finally:
+        env.close()
+        reference.close()
+
+
 def test_simulate_every_lesson_with_a_figure(capsys, tmp_path):
     from course_lib.lessons import published_lessons
 

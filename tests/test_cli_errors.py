@@ -256,6 +256,90 @@ def test_the_ray_address_check_is_a_tcp_connect():
     assert check_ray_address("local") is None and check_ray_address("auto") == "auto"
 
 
+@pytest.mark.parametrize("address", ["nonsense", "127.0.0.1:70000"])
+def test_a_malformed_ray_address_variable_is_one_line(capsys, monkeypatch, tmp_path, address):
+    """$RAY_ADDRESS is the default of --ray-address for the ES lessons, checked as it is."""
+    monkeypatch.setenv("RAY_ADDRESS", address)
+    run_dir = tmp_path / "run"
+    code, err = cli_error(capsys, ["train", "biped", "--run-dir", str(run_dir), "--no-progress"])
+    assert_one_line(code, err, f"RAY_ADDRESS={address!r} is not a Ray cluster address", "HOST:PORT", "unset it")
+    assert not run_dir.exists()
+
+
+@pytest.mark.skipif(not HAS_RAY, reason="Ray is an optional dependency")
+def test_an_unreachable_ray_address_variable_is_one_line(capsys, monkeypatch, tmp_path):
+    address = f"127.0.0.1:{free_loopback_port()}"
+    monkeypatch.setenv("RAY_ADDRESS", address)
+    run_dir = tmp_path / "run"
+    code, err = cli_error(capsys, ["train", "biped", "--run-dir", str(run_dir), "--no-progress"])
+    assert_one_line(code, err, f"Cannot reach a Ray cluster at '{address}', named by $RAY_ADDRESS", "unset RAY_ADDRESS")
+    assert not run_dir.exists()
+
+
+class _Captured(Exception):
+    """Stops the CLI at the start of ES training, once the trainer's options have been looked at."""
+
+
+@pytest.mark.skipif(not HAS_RAY, reason="Ray is an optional dependency")
+def test_the_ray_address_variable_is_the_default_of_ray_address(monkeypatch, tmp_path):
+    from course_lib.training import ESTrainer
+
+    monkeypatch.setenv("COURSE_SHORT", "1")
+    seen = []
+
+    def look(trainer, resume=False, overwrite=False):
+        seen.append((trainer.options.parallel_backend, trainer.options.ray_address))
+        raise _Captured
+
+    monkeypatch.setattr(ESTrainer, "train", look)
+    with socket.socket() as listening:
+        listening.bind(("127.0.0.1", 0))
+        listening.listen()
+        address = f"127.0.0.1:{listening.getsockname()[1]}"
+        monkeypatch.setenv("RAY_ADDRESS", address)
+        for argv in (["train", "biped"], ["train", "biped", "--ray-address", "auto"], ["train", "biped", "--workers", "3"]):
+            with pytest.raises(_Captured):
+                main([*argv, "--run-dir", str(tmp_path / "run"), "--no-progress"])
+    assert seen == [("ray", address), ("ray", "auto"), ("ray", address)]  # the option wins over the variable
+
+
+def test_the_ray_address_variable_is_not_read_for_one_agent_on_one_env(capsys, monkeypatch, tmp_path):
+    monkeypatch.setenv("COURSE_SHORT", "1")
+    monkeypatch.setenv("RAY_ADDRESS", "nonsense")  # Ray's business, not the lesson's
+    assert main(["train", "watertank", "--max-episodes", "1", "--run-dir", str(tmp_path / "run"), "--no-progress"]) == 0
+    capsys.readouterr()
+
+
+# ----------------------------------------------------------------------------- the other settings
+@pytest.mark.parametrize(
+    "argv", [["train", "watertank"], ["train", "biped", "--workers", "0"], ["baseline", "biped", "--steps", "10"]]
+)
+def test_a_bad_short_mode_variable_is_one_line(capsys, monkeypatch, tmp_path, argv):
+    monkeypatch.setenv("COURSE_SHORT", "sometimes")
+    run_dir = tmp_path / "run"
+    code, err = cli_error(capsys, [*argv, "--run-dir", str(run_dir), "--no-progress"])
+    assert_one_line(code, err, "COURSE_SHORT='sometimes' is neither on nor off", "set it to 1 or 0, or unset it")
+    assert not run_dir.exists()
+
+
+def test_a_pretrained_folder_that_is_a_file_is_one_line(capsys, monkeypatch, tmp_path):
+    folder = tmp_path / "agents"
+    folder.write_text("")
+    monkeypatch.setenv("COURSE_PRETRAINED_DIR", str(folder))
+    code, err = cli_error(capsys, ["simulate", "watertank"])
+    assert_one_line(code, err, f"COURSE_PRETRAINED_DIR={str(folder)!r} is a file, not a folder", "unset it")
+    run_dir = tmp_path / "run"
+    code, err = cli_error(capsys, ["train", "watertank", "--publish", "--run-dir", str(run_dir), "--no-progress"])
+    assert_one_line(code, err, "COURSE_PRETRAINED_DIR=", "is a file, not a folder")
+    assert not run_dir.exists()  # refused before training, not after
+
+
+def test_a_bad_short_mode_variable_in_a_subprocess_is_one_line(tmp_path):
+    out = run_cli("train", "watertank", "--run-dir", str(tmp_path / "run"), env={"COURSE_SHORT": "2"})
+    assert out.returncode == 1 and out.stdout == ""
+    assert_process_one_line(out, "COURSE_SHORT='2'")
+
+
 # ----------------------------------------------------------------------------- Ctrl-C
 def test_ctrl_c_during_training_says_how_to_resume(tmp_path):
     from course_lib.training.checkpoints import checkpoint_exists

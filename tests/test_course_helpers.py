@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 import course_lib  # noqa: F401  (registers the envs)
-from course_lib.agents import build_agent, load_config
+from course_lib.agents import build_agent
 from course_lib.lessons import LESSONS, ball_balance, biped, notebook, quadruped
 
 matplotlib.use("Agg")
@@ -206,26 +206,3 @@ def test_ball_ranges_are_drawn_as_asked_and_checked():
     assert u.observation_space.high[-1] == pytest.approx(2.0 * u.nominal_mass)
     with pytest.raises(ValueError, match="ball_mass_range"):
         gym.make("course_lib/KinovaBallBalance-v0", ball_mass_range=(2.0, 1.0))
-
-
-# ----------------------------------------------------------------------------- warm starts
-def test_critic_warmup_holds_the_actor_then_gives_it_back():
-    from course_lib.training import CriticWarmup
-
-    config = load_config("ddpg", "course_lib/QuadrupedWalk-v0")
-    config["agent"].update(learning_starts=50, buffer_size=2000, batch_size=32)
-    agent = build_agent("ddpg", quadruped.make_env(), config=config, seed=0)
-    snapshot = lambda: [p.detach().clone() for p in agent.actor.parameters()]  # noqa: E731
-    same = lambda a, b: all(np.array_equal(x, y) for x, y in zip(a, b, strict=True))  # noqa: E731
-    warmup = CriticWarmup(300)
-    agent.learn(120, callback=warmup)  # updates from step 50 on: the first may move the actor
-    assert agent.policy_delay == 1  # given back when learn() ends ...
-    held = snapshot()
-    critic = [p.detach().clone() for p in agent.critic.parameters()]
-    agent.learn(100, callback=warmup, reset_num_timesteps=False)  # ... and held again inside the warm-up
-    assert same(held, snapshot()), "the actor moved during the critic's warm-up"
-    assert not all(np.array_equal(a, p.detach()) for a, p in zip(critic, agent.critic.parameters(), strict=True))
-    agent.learn(200, callback=warmup, reset_num_timesteps=False)  # past 300 steps: the actor learns again
-    assert agent.policy_delay == 1 and not same(held, snapshot())
-    with pytest.raises(ValueError, match="steps"):
-        CriticWarmup(-1)

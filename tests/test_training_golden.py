@@ -7,14 +7,14 @@ through ``train_es``: the original loop, CEM-RL's variant, and a run resumed fro
 checkpoint): the episode rewards, losses, fitnesses, counters and the final actor parameters.
 
 *Tolerant*: the recorded floats. Another CPU takes other code paths in MKL (the BLAS under
-torch), whose sums round differently in the last digits: an AMD EPYC gave -126.13943654438481
-where the Xeon recorded -126.13943684240803. So a float is compared to
-``RTOL * max|recorded|`` over its array (:func:`_assert_close`), ``RTOL = 1e-5``. Measured on the
-Xeon by forcing MKL's other code paths (``MKL_CBWR=COMPATIBLE`` and ``AVX2``, the paths another
-CPU takes), every run stays within 2.5 % of that tolerance; a real change goes far outside it: a
-critic learning rate 0.1 % larger moves the TD3 run's critic losses 30 times the tolerance and its
-actor 4.5 times (:func:`test_the_tolerance_sees_a_small_real_change`). Integers, booleans and
-counters are compared exactly.
+torch), whose sums round differently in the last digits: for an episode of an earlier version of
+the TD3 run an AMD EPYC gave -126.13943654438481 where the Xeon gave -126.13943684240803. So a
+float is compared to ``RTOL * max|recorded|`` over its array (:func:`_assert_close`),
+``RTOL = 1e-5``. Measured on the Xeon by forcing MKL's other code paths (``MKL_CBWR=COMPATIBLE``
+and ``AVX2``, the paths another CPU takes), every run stays within 2.5 % of that tolerance; a real
+change goes far outside it: a critic learning rate 0.1 % larger moves the TD3 run's critic losses
+30 times the tolerance and its actor 100 times (:func:`test_the_tolerance_sees_a_small_real_change`).
+Integers, booleans and counters are compared exactly.
 
 *Exact*: a run interrupted and resumed from its checkpoint against the same run never
 interrupted, both made in the same test on the same machine.
@@ -22,9 +22,8 @@ interrupted, both made in the same test on the same machine.
 The runs use Pendulum-v1 (Gymnasium's, which does not change with the course) with tiny
 networks, and agents with the course's own parts: critic paths, the per-parameter gradient
 threshold, separate actor and critic learning rates, L2 factors, the output-layer
-initialisation, Gaussian and Ornstein-Uhlenbeck exploration, the critic warm-up. To record the
-values again (only when a change is *meant* to change the numbers), run
-``python tests/test_training_golden.py``.
+initialisation, Gaussian and Ornstein-Uhlenbeck exploration. To record the values again (only
+when a change is *meant* to change the numbers), run ``python tests/test_training_golden.py``.
 """
 
 from __future__ import annotations
@@ -45,7 +44,7 @@ from stable_baselines3.common.callbacks import BaseCallback
 
 import course_lib  # noqa: F401  (registers the environments)
 from course_lib.agents import build_agent
-from course_lib.training import CriticWarmup, ESTrainer, ESTrainingOptions, Evaluator, TrainingOptions, train
+from course_lib.training import ESTrainer, ESTrainingOptions, Evaluator, TrainingOptions, train
 
 GOLDEN = pathlib.Path(__file__).parent / "data" / "golden_training.json"
 ENV_ID = "Pendulum-v1"
@@ -139,7 +138,7 @@ def _options(episodes: int, **kw) -> TrainingOptions:
 def run_td3() -> dict:
     agent = build_agent("td3", _env(), config=COURSE_CONFIG, seed=5)
     evaluator = Evaluator(evaluation_frequency=2, num_episodes=1, seed=77)
-    result = train(agent, options=_options(3), evaluator=evaluator, progress_bar=False, callbacks=[CriticWarmup(80)])
+    result = train(agent, options=_options(3), evaluator=evaluator, progress_bar=False)
     return _sb3_record(agent, result)
 
 
@@ -304,10 +303,12 @@ def test_seeded_training_gives_the_recorded_numbers(name, tmp_path):
     _assert_close(_run(name, tmp_path), golden[name], name)
 
 
-#: The TD3 run's episode rewards with portable floats (MKL_CBWR=COMPATIBLE), the same to the
-#: last bit on an Intel Xeon and an AMD EPYC (the second: -126.13943684240803 on the Xeon and
-#: -126.13943654438481 on the EPYC without them).
-PORTABLE_TD3_REWARDS = [-396.06255888938904, -126.13943645497784, -508.6903133392334]
+#: The TD3 run's episode rewards with portable floats: MKL_CBWR=COMPATIBLE's, recorded on the
+#: Xeon. MKL documents COMPATIBLE as one code path on every x86 CPU; for an earlier version of
+#: this run (with a critic warm-up, since removed) its second episode was measured the same to
+#: the last bit on an Intel Xeon and an AMD EPYC (-126.13943645497784, where without portable
+#: floats the Xeon gave -126.13943684240803 and the EPYC -126.13943654438481).
+PORTABLE_TD3_REWARDS = [-396.08242988586426, -141.43425050153746, -504.0900492668152]
 
 
 def test_portable_floats_give_one_answer_on_every_x86_cpu():

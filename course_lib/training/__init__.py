@@ -8,7 +8,7 @@ result (:class:`~course_lib.training.results.RunResult`), the training monitor
 (:mod:`course_lib.training.checkpoints`).
 """
 
-from .callbacks import CriticWarmup, RunMonitor, TrainingMonitor, evaluate_policy_returns
+from .callbacks import RunMonitor, TrainingMonitor, evaluate_policy_returns
 from .checkpoints import CheckpointError, restore_agent
 from .es_rl import ESTD3, DiagonalCEM, ESResult, ESTrainer, ESTrainingOptions, GenerationMonitor, train_es
 from .options import CRITERIA, CommonOptions, Evaluator, TrainingOptions
@@ -19,7 +19,6 @@ __all__ = [
     "CRITERIA",
     "CheckpointError",
     "CommonOptions",
-    "CriticWarmup",
     "DiagonalCEM",
     "ESResult",
     "ESTD3",

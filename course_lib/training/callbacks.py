@@ -29,10 +29,10 @@ from .checkpoints import (
     save_tree,
     write_checkpoint,
 )
-from .options import CommonOptions, Evaluator, TrainingOptions, integer
+from .options import CommonOptions, Evaluator, TrainingOptions
 from .results import CONDITION_HOLDS, RunResult, TrainingResult
 
-__all__ = ["RunMonitor", "TrainingMonitor", "CriticWarmup", "evaluate_policy_returns", "CHECKPOINT_FILES"]
+__all__ = ["RunMonitor", "TrainingMonitor", "evaluate_policy_returns", "CHECKPOINT_FILES"]
 
 #: The losses SB3's TD3 / DDPG / SAC log after each update, which the monitor averages per episode.
 LOSS_KEYS = ("train/actor_loss", "train/critic_loss")
@@ -372,37 +372,3 @@ class TrainingMonitor(RunMonitor):
             "seed": model.seed,
             "options": self.options.as_dict(),
         }
-
-
-class CriticWarmup(BaseCallback):
-    """Hold the actor still for the agent's first ``steps`` environment steps (counted by
-    ``num_timesteps``, so that a resumed run holds it exactly as long) after a warm start, while
-    the critic learns the values of the reward it is trained on now.
-
-    An actor taken from an agent trained on another reward follows a critic that does not yet
-    know the new reward, and it forgets what it could do before the critic catches up. TD3 and
-    DDPG update the actor (and the target networks) only every ``policy_delay``-th critic update;
-    this callback sets that to a number no run reaches for the warm-up and puts the agent's own
-    value back afterwards. During the warm-up the targets stay where they started.
-    """
-
-    NEVER = 10**12
-
-    def __init__(self, steps: int):
-        super().__init__()
-        self.steps = integer(steps, "CriticWarmup's number of steps", minimum=0)
-        self._delay = None
-
-    def _on_training_start(self) -> None:
-        if self.model.num_timesteps < self.steps and hasattr(self.model, "policy_delay"):
-            self._delay = self.model.policy_delay
-            self.model.policy_delay = self.NEVER
-
-    def _on_step(self) -> bool:
-        if self._delay is not None and self.model.num_timesteps >= self.steps:
-            self.model.policy_delay, self._delay = self._delay, None
-        return True
-
-    def _on_training_end(self) -> None:
-        if self._delay is not None:
-            self.model.policy_delay, self._delay = self._delay, None

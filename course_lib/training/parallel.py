@@ -52,6 +52,8 @@ import numpy as np
 import torch as th
 from torch.nn.utils import vector_to_parameters
 
+from .. import settings
+from ..settings import RAY_ADDRESS_VARIABLE, is_ray_address
 from ..torch_setup import configure_torch
 
 __all__ = [
@@ -403,19 +405,20 @@ class _RayRunner:
         return self.runner.run(params, seeds)
 
 
-RAY_ADDRESS_VARIABLE = "RAY_ADDRESS"
 CONNECT_TIMEOUT_S = 5.0  # for the TCP check of a named cluster before Ray, which retries for minutes
 
 
 def ray_address(address: str | None = None) -> tuple[str | None, str]:
     """The Ray cluster an evaluator joins and where it was named: ``(address, source)``.
 
-    ``address`` if given, else ``$RAY_ADDRESS`` if set and non-empty, else ``(None, "")``: no
-    cluster is named and a local runtime is started. ``"local"`` also means no cluster.
+    ``address`` if given, else ``$RAY_ADDRESS`` if set and non-empty
+    (:func:`course_lib.settings.ray_address`, a :class:`ValueError` for a value that is no
+    address), else ``(None, "")``: no cluster is named and a local runtime is started.
+    ``"local"`` also means no cluster.
     """
     source = "the address argument"
     if address is None:
-        address, source = os.environ.get(RAY_ADDRESS_VARIABLE) or None, f"${RAY_ADDRESS_VARIABLE}"
+        address, source = settings.ray_address(), f"${RAY_ADDRESS_VARIABLE}"
     if address is not None:
         address = address.strip()
     if not address or address == "local":
@@ -460,8 +463,7 @@ def check_ray_address(
         source = named_by
     if resolved is None or resolved == "auto":
         return resolved
-    host, sep, port = resolved.split("://", 1)[-1].rpartition(":")
-    if not sep or not host or not port.isdigit() or not 0 < int(port) < 65536:
+    if not is_ray_address(resolved):
         raise ValueError(
             f"The Ray cluster address {resolved!r}, named by {source}, is not HOST:PORT (a port from 1 to 65535): pass "
             "what `ray start --head` prints (<head-ip>:6379), 'auto' for the cluster `ray start` started on this "

@@ -3,13 +3,13 @@
 from __future__ import annotations
 
 import dataclasses
-import os
 import pathlib
 
 import gymnasium as gym
 from gymnasium.wrappers import TimeLimit
 from stable_baselines3.common.vec_env import DummyVecEnv
 
+from .. import settings
 from .callbacks import TrainingMonitor
 from .checkpoints import (
     CHECKPOINT_FILES,
@@ -32,12 +32,14 @@ SHORT_MODE_STEPS = 300
 
 
 def is_short_mode() -> bool:
-    """True when ``COURSE_SHORT=1`` is set: notebooks and the training calls run tiny budgets.
+    """True when ``COURSE_SHORT=1`` is set: notebooks and the training calls run tiny budgets
+    (:func:`course_lib.settings.short_mode`: ``1``/``true``/``yes``/``on``, or
+    ``0``/``false``/``no``/``off``/unset; a :class:`ValueError` for anything else).
 
     Read at the edges (notebooks, the command line, the training calls' ``short=None``); the
     library's internals are given the answer.
     """
-    return os.environ.get("COURSE_SHORT", "").strip().lower() in ("1", "true", "yes", "on")
+    return settings.short_mode()
 
 
 #: The same as :func:`is_short_mode` (the name the lessons and notebooks use).
