@@ -21,7 +21,6 @@ from __future__ import annotations
 
 import copy
 import errno
-import hashlib
 import json
 import pathlib
 import random
@@ -34,6 +33,8 @@ from collections.abc import Callable, Mapping
 import gymnasium as gym
 import numpy as np
 import torch as th
+
+from ..pretrained import sha256_of
 
 __all__ = [
     "CHECKPOINT_FILES",
@@ -102,14 +103,6 @@ def unreadable(directory, exc: BaseException) -> CheckpointError:
     )
 
 
-def sha256_file(path) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as f:
-        for block in iter(lambda: f.read(1 << 20), b""):
-            h.update(block)
-    return h.hexdigest()
-
-
 def checkpoint_exists(checkpoint_dir, marker: str = CHECKPOINT_FILES["state"]) -> bool:
     """Does ``checkpoint_dir`` hold a complete checkpoint (its marker file)?"""
     return checkpoint_dir is not None and (pathlib.Path(checkpoint_dir) / marker).is_file()
@@ -142,7 +135,7 @@ def write_checkpoint(
         for name, write in files.items():
             write(tmp / name)
             if (tmp / name).exists():
-                written[name] = {"bytes": (tmp / name).stat().st_size, "sha256": sha256_file(tmp / name)}
+                written[name] = {"bytes": (tmp / name).stat().st_size, "sha256": sha256_of(tmp / name)}
         record = {**dict(state or {}), "format": CHECKPOINT_FORMAT, "files": written}
         (tmp / marker).write_text(json.dumps(record, indent=1))
     except BaseException:
@@ -201,7 +194,7 @@ def read_checkpoint(directory, marker: str = CHECKPOINT_FILES["state"], files: M
                 f"{f} is missing from the checkpoint (its record lists it). Put the file back, or train afresh with --overwrite."
             )
         size = f.stat().st_size
-        if size != meta.get("bytes") or sha256_file(f) != meta.get("sha256"):
+        if size != meta.get("bytes") or sha256_of(f) != meta.get("sha256"):
             raise CheckpointError(
                 f"{f} has changed since the checkpoint was written ({size} bytes, recorded {meta.get('bytes')}; sha256 "
                 "differs). A damaged checkpoint would resume with other numbers: put the file back, or train afresh with "
