@@ -765,16 +765,34 @@ def parse_args(argv=None) -> argparse.Namespace:
     return p.parse_args(argv)
 
 
+def split_later_sections(report: str) -> tuple[str, str]:
+    """``report`` cut before the first ``## `` heading after this script's ``## Results`` (such as
+    the section ``benchmarks/updates.py`` measures): this script's part, and the sections after it
+    (``""`` where there are none), which a rewrite keeps."""
+    results = report.find("## Results")
+    later = report.find("\n## ", results) if results >= 0 else -1
+    return (report, "") if later < 0 else (report[: later + 1], report[later + 1 :])
+
+
+def later_sections(report: str) -> str:
+    """The sections after this script's part of ``report``, to append to a new one (``""`` if none)."""
+    later = split_later_sections(report)[1].strip("\n")
+    return "\n" + later + "\n" if later else ""
+
+
 def replace_env_section(report: str, section: str) -> str:
-    """``report`` with its introduction and environment section replaced (appended when absent)."""
+    """``report`` with its introduction and environment section replaced (appended when absent);
+    the other sections, also those after ``## Results``, are kept."""
+    later = later_sections(report)
+    report = split_later_sections(report)[0]
     results = report.find("## Results")
     rest = report[results:] if results >= 0 else "## Results\n"
     start = rest.find(ENV_HEADING)
     if start < 0:
-        return INTRO + "\n" + rest.rstrip("\n") + "\n\n" + section + "\n"
+        return INTRO + "\n" + rest.rstrip("\n") + "\n\n" + section + "\n" + later
     end = rest.find("\n### ", start + len(ENV_HEADING))
-    tail = rest[end:] if end >= 0 else "\n"
-    return INTRO + "\n" + rest[:start] + section + "\n" + tail
+    tail = rest[end:].rstrip("\n") + "\n" if end >= 0 else ""
+    return INTRO + "\n" + rest[:start] + section + "\n" + tail + later
 
 
 def env_only(args) -> int:
@@ -820,8 +838,9 @@ def main(argv=None) -> int:
             train_results.append(training_rates(lesson, budget))
     es_section = es_table(generations=2 if args.quick else 4, repeats=1 if args.quick else 3)
     section = results_section(env_results, train_results, budget, time.perf_counter() - start, es_section)
+    old = args.output.read_text() if args.output.is_file() else ""
     args.output.parent.mkdir(parents=True, exist_ok=True)
-    args.output.write_text(INTRO + "\n" + section)
+    args.output.write_text(INTRO + "\n" + section + later_sections(old))
     print(section)
     log(f"wrote {args.output}")
     return 0
