@@ -6,6 +6,7 @@ import gymnasium as gym
 import numpy as np
 
 from ..envs.kinova_ball_balance import BallParameters, KinovaBallBalanceEnv
+from ..episodes import run_episode
 from .common import episode_series, lesson_helpers
 from .record import Bar, Lesson, entry_point_of
 
@@ -72,31 +73,15 @@ def simulate(
     ``ball_position`` and ``joint_angles`` (joints 6 and 7, rad) replace the reset's draws."""
     env = env or make_env()
     options = {k: v for k, v in (("ball_position", ball_position), ("joint_angles", joint_angles)) if v is not None} or None
-    obs, info = env.reset(seed=seed, options=options)
     u = env.unwrapped
-    recorded = ("t", "obs", "action", "reward", *REWARD_TERMS, *REWARD_MAGNITUDES, "ball_xy", "plate_angles", "qpos")
-    rec = {k: [] for k in recorded}
-    rec["t"].append(info["time"]), rec["obs"].append(obs), rec["ball_xy"].append(info["ball_position"])
-    rec["plate_angles"].append(info["plate_angles"])
-    if record_qpos:
-        rec["qpos"].append(u.data.qpos.copy())
-    terminated = truncated = False
-    while not (terminated or truncated):
-        action, _ = agent.predict(obs, deterministic=True)
-        obs, reward, terminated, truncated, info = env.step(action)
-        for key, value in (
-            ("t", info["time"]),
-            ("obs", obs),
-            ("action", action),
-            ("reward", reward),
-            ("ball_xy", info["ball_position"]),
-        ):
-            rec[key].append(value)
-        rec["plate_angles"].append(info["plate_angles"])
-        for term in (*REWARD_TERMS, *REWARD_MAGNITUDES):
-            rec[term].append(info[term])
-        if record_qpos:
-            rec["qpos"].append(u.data.qpos.copy())
+    qpos = []
+    on_step = (lambda step, obs, info: qpos.append(u.data.qpos.copy())) if record_qpos else None
+    act = lambda obs: agent.predict(obs, deterministic=True)[0]  # noqa: E731
+    ep = run_episode(act, env, seed=seed, options=options, on_step=on_step, record=("obs", "action", "reward", "info"))
+    infos, terminated = ep.infos, ep.terminated
+    rec = {"t": [i["time"] for i in infos], "obs": ep.observations, "action": ep.actions, "reward": ep.rewards}
+    rec.update({term: [i[term] for i in infos[1:]] for term in (*REWARD_TERMS, *REWARD_MAGNITUDES)})
+    rec.update(ball_xy=[i["ball_position"] for i in infos], plate_angles=[i["plate_angles"] for i in infos], qpos=qpos)
     out = {k: np.asarray(v) for k, v in rec.items() if v or k != "qpos"}
     out.update({"return": float(np.sum(rec["reward"])), "steps": len(rec["reward"]), "fell": bool(terminated)})
     return out

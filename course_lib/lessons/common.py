@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..envs.legged import LeggedRobotEnv
+from ..episodes import run_episode
 from .record import WALKING_BAR, Bar, entry_point_of
 
 __all__ = [
@@ -69,26 +70,25 @@ def simulate_legged(
     seeded by ``seed``), kept within the action bounds: it stands in for another CPU's float
     rounding, so that a gait that holds only by one machine's arithmetic shows up.
     """
-    obs, info = env.reset(seed=seed)
     u = env.unwrapped
     rng = np.random.default_rng(None if seed is None else [int(seed), 7]) if action_noise else None
     low, high = env.action_space.low, env.action_space.high
-    rec = {"t": [info["time"]], "obs": [obs], "torso_position": [info["torso_position"]]}
-    rec.update(torso_rpy=[info["torso_orientation_rpy"]], action=[], reward=[], **{k: [] for k in reward_terms})
-    rec["qpos"] = [u.data.qpos.copy()] if record_qpos else []
-    terminated = truncated = False
-    while not (terminated or truncated):
+
+    def act(obs):
         action, _ = agent.predict(obs, deterministic=True)
         if rng is not None:
             action = np.clip(action * (1.0 + action_noise * rng.standard_normal(action.shape)), low, high).astype(action.dtype)
-        obs, reward, terminated, truncated, info = env.step(action)
-        for key, value in (("t", info["time"]), ("obs", obs), ("action", action), ("reward", reward)):
-            rec[key].append(value)
-        rec["torso_position"].append(info["torso_position"]), rec["torso_rpy"].append(info["torso_orientation_rpy"])
-        for term in reward_terms:
-            rec[term].append(info[term])
-        if record_qpos:
-            rec["qpos"].append(u.data.qpos.copy())
+        return action
+
+    qpos = []
+    on_step = (lambda step, obs, info: qpos.append(u.data.qpos.copy())) if record_qpos else None
+    ep = run_episode(act, env, seed=seed, on_step=on_step, record=("obs", "action", "reward", "info"))
+    infos = ep.infos
+    rec = {"t": [i["time"] for i in infos], "obs": ep.observations, "torso_position": [i["torso_position"] for i in infos]}
+    rec.update(torso_rpy=[i["torso_orientation_rpy"] for i in infos], action=ep.actions, reward=ep.rewards)
+    rec.update({term: [i[term] for i in infos[1:]] for term in reward_terms})
+    rec["qpos"] = qpos
+    terminated, info = ep.terminated, ep.info
     out = {k: np.asarray(v, dtype=float) for k, v in rec.items() if k != "qpos" or record_qpos}
     out["action"] = out["action"].reshape(-1, action_dim)
     original = original_terms or reward_terms
@@ -292,22 +292,23 @@ def push_test(
     body_id = mujoco.mj_name2id(u.model, mujoco.mjtObj.mjOBJ_BODY, body)
     if body_id < 0:
         raise ValueError(f"the model has no body {body!r}.")
+    act = lambda obs: agent.predict(obs, deterministic=True)[0]  # noqa: E731
+
+    def pushing(force):  # run_episode's per-state hook: the force for the coming step, from the time now
+        def push(step, obs, info):
+            u.data.xfrc_applied[body_id, 1] = force if at <= u.data.time < at + duration else 0.0
+
+        return push
+
     kept, reasons = [], []
     try:
         for force in forces:
             row, why = [], []
             for i in range(episodes):
-                obs, _ = env.reset(seed=seed + i)
-                terminated = truncated = False
-                info = {}
-                while not (terminated or truncated):
-                    pushing = at <= u.data.time < at + duration
-                    u.data.xfrc_applied[body_id, 1] = force if pushing else 0.0
-                    action, _ = agent.predict(obs, deterministic=True)
-                    obs, _, terminated, truncated, info = env.step(action)
+                ep = run_episode(act, env, seed=seed + i, on_step=pushing(force))
                 u.data.xfrc_applied[body_id] = 0.0
-                row.append(not terminated)
-                why.append(info.get("termination_reason"))
+                row.append(not ep.terminated)
+                why.append(ep.info.get("termination_reason"))
             kept.append(row)
             reasons.append(why)
     finally:

@@ -8,6 +8,7 @@ import gymnasium as gym
 import numpy as np
 
 from ..envs.water_tank import TankParameters, WaterTankEnv, watertank_requirement
+from ..episodes import run_episode
 from .record import Bar, Lesson, entry_point_of
 
 __all__ = [
@@ -42,18 +43,12 @@ def simulate(agent, env: gym.Env | None = None, seed: int | None = 0, determinis
     ``agent`` is anything with SB3's ``predict(obs, deterministic=...)``.
     """
     env = env or make_env()
-    obs, info = env.reset(seed=seed)
-    t, h, v, r, lo, hi = [info["t"]], [info["h"]], [], [], [], []
-    terms = {term: [] for term in env.unwrapped.REWARD_TERMS}
-    done = False
-    while not done:
-        action, _ = agent.predict(obs, deterministic=deterministic)
-        obs, reward, terminated, truncated, info = env.step(action)
-        t.append(info["t"]), h.append(info["h"]), v.append(info["voltage"]), r.append(reward)
-        lo.append(info.get("xmin", -np.inf)), hi.append(info.get("xmax", np.inf))
-        for term, values in terms.items():
-            values.append(info[term])
-        done = terminated or truncated
+    act = lambda obs: agent.predict(obs, deterministic=deterministic)[0]  # noqa: E731
+    ep = run_episode(act, env, seed=seed, record=("reward", "info"))
+    t, h, r = [i["t"] for i in ep.infos], [i["h"] for i in ep.infos], ep.rewards
+    v = [i["voltage"] for i in ep.infos[1:]]
+    lo, hi = [i.get("xmin", -np.inf) for i in ep.infos[1:]], [i.get("xmax", np.inf) for i in ep.infos[1:]]
+    terms = {term: [i[term] for i in ep.infos[1:]] for term in env.unwrapped.REWARD_TERMS}
     spec = watertank_requirement(env.unwrapped.h0, env.unwrapped.hf)
     t_arr, h_arr = np.array(t), np.array(h)
     return {

@@ -19,6 +19,7 @@ import warnings
 import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 
+from ..episodes import run_episode
 from .checkpoints import (
     CHECKPOINT_FILES,
     CheckpointWarning,
@@ -40,17 +41,11 @@ LOSS_KEYS = ("train/actor_loss", "train/critic_loss")
 
 def evaluate_policy_returns(agent, env, num_episodes: int, max_steps: int, seeds=None) -> list[float]:
     """Greedy (deterministic) returns of ``agent`` on ``env``, one per episode."""
+    act = lambda obs: agent.predict(obs, deterministic=True)[0]  # noqa: E731
     returns = []
     for i in range(num_episodes):
-        obs, _ = env.reset(seed=None if seeds is None else int(seeds[i]))
-        total = 0.0
-        for _ in range(max_steps):
-            action, _ = agent.predict(obs, deterministic=True)
-            obs, reward, terminated, truncated, _ = env.step(action)
-            total += float(reward)
-            if terminated or truncated:
-                break
-        returns.append(total)
+        seed = None if seeds is None else int(seeds[i])
+        returns.append(run_episode(act, env, seed=seed, max_steps=max_steps).total_reward)
     return returns
 
 

@@ -53,6 +53,7 @@ import torch as th
 from torch.nn.utils import vector_to_parameters
 
 from .. import settings
+from ..episodes import run_episode
 from ..settings import RAY_ADDRESS_VARIABLE, is_ray_address
 from ..torch_setup import configure_torch
 
@@ -182,26 +183,19 @@ class PolicyRunner:
     @th.no_grad()
     def run(self, params: np.ndarray, seeds: Sequence[int]) -> tuple[list[float], Transitions]:
         vector_to_parameters(th.as_tensor(np.asarray(params), dtype=th.float32), self.actor.parameters())
+        # BasePolicy.predict: the same path (and numbers) as agent.predict(obs, deterministic=True)
+        act = lambda obs: self.actor.predict(obs, deterministic=True)[0]  # noqa: E731
         obs_l, act_l, rew_l, next_l, term_l, trunc_l, returns = [], [], [], [], [], [], []
         for seed in seeds:
-            obs, _ = self.env.reset(seed=int(seed))
-            total = 0.0
-            for t in range(self.max_steps):
-                # BasePolicy.predict: the same path (and numbers) as agent.predict(obs, deterministic=True)
-                action, _ = self.actor.predict(obs, deterministic=True)
-                next_obs, reward, terminated, truncated, _ = self.env.step(action)
-                truncated = bool(truncated or t == self.max_steps - 1) and not terminated
-                obs_l.append(np.array(obs))
-                act_l.append(np.array(action))
-                rew_l.append(float(reward))
-                next_l.append(np.array(next_obs))
-                term_l.append(bool(terminated))
-                trunc_l.append(truncated)
-                total += float(reward)
-                obs = next_obs
-                if terminated or truncated:
-                    break
-            returns.append(total)
+            ep = run_episode(act, self.env, seed=int(seed), max_steps=self.max_steps, record=("obs", "action", "reward"))
+            obs_l += [np.array(o) for o in ep.observations[:-1]]
+            next_l += [np.array(o) for o in ep.observations[1:]]
+            act_l += [np.array(a) for a in ep.actions]
+            rew_l += [float(r) for r in ep.rewards]
+            # only an episode's last step can end it: terminated, or truncated (by the env or max_steps)
+            term_l += [False] * (ep.steps - 1) + [ep.terminated] if ep.steps else []
+            trunc_l += [False] * (ep.steps - 1) + [ep.truncated] if ep.steps else []
+            returns.append(ep.total_reward)
         obs_shape = self.env.observation_space.shape
         act_shape = self.env.action_space.shape
         transitions = Transitions(
