@@ -48,6 +48,7 @@ from course_lib.agents.builders import ALGORITHMS, build_agent, load_config  # n
 from course_lib.envs.water_tank import WaterTankEnv, integrate_tank  # noqa: E402
 from course_lib.lessons import LESSONS, Lesson  # noqa: E402
 from course_lib.pretrained import library_versions  # noqa: E402
+from course_lib.torch_setup import cpu_model  # noqa: E402
 from course_lib.training import TrainingOptions, train  # noqa: E402
 
 DEFAULT_OUTPUT = pathlib.Path(__file__).resolve().parent / "README.md"
@@ -655,17 +656,6 @@ def settings_lines(results: Sequence[TrainResult]) -> str:
         shared = ", ".join(f"`{key}={fmt_setting(value)}`" for key, value in r.settings.items())
         lines.append(f"- {r.lesson}: {shared}")
     return "\n".join(lines)
-
-
-def cpu_model() -> str:
-    """The CPU's model name from ``/proc/cpuinfo``, else ``platform.processor()``."""
-    try:
-        for line in pathlib.Path("/proc/cpuinfo").read_text().splitlines():
-            if line.lower().startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or "unknown"
 
 
 def results_section(env_results, train_results, budget: Budget, seconds: float, es_section: str = "") -> str:

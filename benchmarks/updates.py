@@ -665,19 +665,10 @@ def split_table(results: list[UpdateResult]) -> str:
     return markdown_table(SPLIT_COLUMNS, rows, [False] + [True] * (len(SPLIT_COLUMNS) - 1))
 
 
-def cpu_model() -> str:
-    """The CPU's model name from ``/proc/cpuinfo``, else ``platform.processor()``."""
-    try:
-        for line in pathlib.Path("/proc/cpuinfo").read_text().splitlines():
-            if line.lower().startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or "unknown"
-
-
 def machine_line(budget: Budget, seconds: float) -> str:
     import stable_baselines3
+
+    from course_lib.torch_setup import cpu_model
 
     now = datetime.datetime.now().astimezone().strftime("%Y-%m-%d %H:%M %Z")
     load = ", ".join(f"{x:.1f}" for x in os.getloadavg()) if hasattr(os, "getloadavg") else "unknown"

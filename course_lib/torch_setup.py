@@ -20,12 +20,15 @@ The course's environment variables are read in :mod:`course_lib.settings`.
 from __future__ import annotations
 
 import os
+import pathlib
+import platform
 
 from . import settings
 from .settings import MAX_THREADS, PORTABLE_VARIABLE, THREADS_VARIABLE
 
 __all__ = [
     "configure_torch",
+    "cpu_model",
     "environment_portable_floats",
     "environment_threads",
     "portable_floats_set",
@@ -100,3 +103,15 @@ def configure_torch(threads: int | None = None, flush_denormal: bool = True, por
     torch.set_num_threads(int(threads))
     torch.set_flush_denormal(bool(flush_denormal))
     return int(threads)
+
+
+def cpu_model() -> str:
+    """The CPU's model name, from ``/proc/cpuinfo``, else ``platform.processor()``: what decides
+    MKL's code path, so benchmarks and records name it."""
+    try:
+        for line in pathlib.Path("/proc/cpuinfo").read_text().splitlines():
+            if line.lower().startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or "unknown"
