@@ -313,9 +313,9 @@ class BipedWalkEnv(LeggedRobotEnv):
         }
 
     # ------------------------------------------------------------------ gym API pieces
-    def _observation(self) -> np.ndarray:
+    def _observation(self, rpy: tuple[float, float, float] | None = None) -> np.ndarray:
         o, d = self._obs, self.data
-        roll, pitch, yaw = self._rpy()
+        roll, pitch, yaw = self._rpy() if rpy is None else rpy
         qpos, qvel = self._joint_index
         parts = (
             self._torso_yz,
@@ -333,12 +333,15 @@ class BipedWalkEnv(LeggedRobotEnv):
     def _reward_terms(self, forward_velocity: float, action: np.ndarray, position: tuple, rpy: tuple) -> dict[str, float]:
         y = position[1]
         height_error = (position[2] - self.DESIRED_HEIGHT) / self.DESIRED_HEIGHT
+        effort = 0.0  # sum u^2, in JOINTS order
+        for u in action.tolist():
+            effort += u * u
         return {
             "forward_velocity": float(forward_velocity),
             "lateral_penalty": -self.lateral_weight * y**2,
             "height_penalty": -self.height_weight * height_error**2,
             "alive_bonus": self.alive_bonus,
-            "control_penalty": -self.control_weight * float(np.add.reduce(action**2)),
+            "control_penalty": -self.control_weight * effort,
         }
 
     def _reset_pose(self, rng, options: dict):

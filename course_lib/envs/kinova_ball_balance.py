@@ -9,7 +9,7 @@ import numpy as np
 from gymnasium import spaces
 
 from ._checks import bool_keyword, real_keyword, real_pair_keyword
-from .mujoco_base import MujocoLessonEnv, index_of, rpy_from_matrix
+from .mujoco_base import MujocoLessonEnv, _rpy, index_of
 
 __all__ = ["KinovaBallBalanceEnv", "BallParameters", "hollow_sphere_inertia"]
 
@@ -22,6 +22,8 @@ BALL_GEOM = "ball"
 WRIST_JOINT, HAND_JOINT = "joint_6", "joint_7"
 WRIST_ACTUATOR, HAND_ACTUATOR = "wrist_torque", "hand_torque"
 NOMINAL_KEY = "nominal"
+
+_BODY, _SITE = mujoco.mjtObj.mjOBJ_BODY, mujoco.mjtObj.mjOBJ_SITE
 
 
 class BallParameters:
@@ -196,15 +198,28 @@ class KinovaBallBalanceEnv(MujocoLessonEnv):
         self.observation_space = spaces.Box(*self._observation_bounds(), dtype=np.float32)
         self._last_torque = np.zeros(2)
         self._arm_index = (index_of(self._arm_qpos), index_of(self._arm_qvel))
-        self._obs = np.zeros(22)
         self._vel6, self._omega, self._qdot = np.zeros(6), np.zeros(4), np.zeros(4)
-        self._ball_columns = np.zeros((3, 3))
+        # the columns that one product takes into the plate's frame (see _plate_state): the nominal
+        # plate rotation's (constant), then the ball's offset, the plate's angular velocity and the
+        # ball's velocity relative to the plate centre's
+        self._frame_columns = np.zeros((3, 6))
+        self._frame_columns[:, :3] = self._nominal_plate_rot
         self._bind_views()
 
     def _bind_views(self) -> None:
         super()._bind_views()
-        self._plate_quat = self.data.xquat[self._plate]
-        self._ball_velocity = self.data.qvel[self._ball_qvel : self._ball_qvel + 3]
+        d = self.data
+        self._plate_quat = d.xquat[self._plate]
+        self._plate_rot = d.xmat[self._plate].reshape(3, 3)  # a view: the plate's rotation matrix
+        self._site_xpos = d.site_xpos[self._site]
+        self._ball_xpos = d.xpos[self._ball]
+        self._ball_velocity = d.qvel[self._ball_qvel : self._ball_qvel + 3]
+        qpos, qvel = self._arm_index
+        if not (isinstance(qpos, slice) and isinstance(qvel, slice)):
+            raise ValueError(f"{self.MODEL_FILE}: joints 6 and 7 must have consecutive qpos and qvel addresses.")
+        self._arm_angles, self._arm_rates = d.qpos[qpos], d.qvel[qvel]  # views
+        actuators = index_of(self._actuators)
+        self._ctrl = d.ctrl[actuators] if isinstance(actuators, slice) else None  # where consecutive
 
     def _edit_spec(self, spec: mujoco.MjSpec) -> None:
         # Gravity compensation of the arm and plate, not of the ball: MuJoCo applies it at every
@@ -273,30 +288,38 @@ class KinovaBallBalanceEnv(MujocoLessonEnv):
 
     def ball_on_plate(self) -> tuple[np.ndarray, np.ndarray]:
         """Ball centre (x, y, z) in the plate frame, from the top-surface centre, and its rate."""
-        d, cols = self.data, self._ball_columns
-        rot = d.xmat[self._plate].reshape(3, 3).copy()
-        site = d.site_xpos[self._site]
-        vel6 = self._vel6
-        mujoco.mj_objectVelocity(self.model, d, mujoco.mjtObj.mjOBJ_SITE, self._site, vel6, 0)  # angular, linear
-        # three vectors into the plate's frame at once: the ball's offset, the plate's angular
-        # velocity and the ball's velocity relative to the plate centre's
-        np.subtract(d.xpos[self._ball], site, out=cols[:, 0])
-        cols[:, 1] = vel6[:3]
-        np.subtract(self._ball_velocity, vel6[3:], out=cols[:, 2])
-        local = rot.T @ cols
-        rel = local[:, 0]
-        (r0, r1, r2), (w0, w1, w2) = rel.tolist(), local[:, 1].tolist()  # w: the plate's angular velocity, own frame
-        rate = local[:, 2] - np.array([w1 * r2 - w2 * r1, w2 * r0 - w0 * r2, w0 * r1 - w1 * r0])  # d/dt of rel
-        return rel, rate
+        return self._plate_state()[:2]
 
     def plate_angles(self) -> np.ndarray:
         """Roll, pitch, yaw (rad) of the plate relative to its level nominal orientation."""
-        return rpy_from_matrix(self._nominal_plate_rot.T @ self.data.xmat[self._plate].reshape(3, 3))
+        return np.array(self._plate_state()[3])
+
+    def _plate_state(self):
+        """:meth:`ball_on_plate`, the ball centre's (x, y, z) as floats and :meth:`plate_angles` as
+        floats: ``(position, rate, (x, y, z), (roll, pitch, yaw))``.
+
+        One product ``R^T [N | r | w | v]`` (``R`` the plate's rotation, ``N`` its nominal one)
+        gives ``R^T N``, the transpose of the rotation relative to the nominal ``N^T R``, and the
+        ball's offset ``r``, the plate's angular velocity ``w`` and the ball's velocity relative to
+        the plate centre's ``v`` in the plate's frame.
+        """
+        cols, vel6 = self._frame_columns, self._vel6
+        mujoco.mj_objectVelocity(self.model, self.data, _SITE, self._site, vel6, 0)  # angular, linear
+        np.subtract(self._ball_xpos, self._site_xpos, out=cols[:, 3])
+        cols[:, 4] = vel6[:3]
+        np.subtract(self._ball_velocity, vel6[3:], out=cols[:, 5])
+        local = self._plate_rot.T @ cols
+        rows = local.tolist()
+        rpy = _rpy([row[j] for j in range(3) for row in rows])  # of N^T R, row j of which is column j of R^T N
+        # r: the ball's offset, w: the plate's angular velocity (own frame), v: the relative velocity
+        (r0, w0, v0), (r1, w1, v1), (r2, w2, v2) = (row[3:] for row in rows)
+        rate = np.array([v0 - (w1 * r2 - w2 * r1), v1 - (w2 * r0 - w0 * r2), v2 - (w0 * r1 - w1 * r0)])  # d/dt of r
+        return local[:, 3], rate, (r0, r1, r2), rpy
 
     def _plate_quaternion_rate(self) -> np.ndarray:
         """The time derivative of the plate's quaternion (``xquat``), 1/s."""
         vel6, omega, qdot = self._vel6, self._omega, self._qdot
-        mujoco.mj_objectVelocity(self.model, self.data, mujoco.mjtObj.mjOBJ_BODY, self._plate, vel6, 1)  # local frame
+        mujoco.mj_objectVelocity(self.model, self.data, _BODY, self._plate, vel6, 1)  # local frame
         omega[1:] = vel6[:3]  # (0, w): the angular velocity as a quaternion
         mujoco.mju_mulQuat(qdot, self._plate_quat, omega)
         return 0.5 * qdot
@@ -304,12 +327,11 @@ class KinovaBallBalanceEnv(MujocoLessonEnv):
     # ------------------------------------------------------------------ gym API pieces
     def _observation(self, ball: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
         """The observation; ``ball``: :meth:`ball_on_plate` of the current state, when known."""
-        d = self.data
-        q6, q7 = d.qpos[self._arm_index[0]].tolist()
+        q6, q7 = self._arm_angles.tolist()
         rel, rate = self.ball_on_plate() if ball is None else ball
         parts = (
             (math.sin(q6), math.cos(q6), math.sin(q7), math.cos(q7)),
-            d.qvel[self._arm_index[1]],
+            self._arm_rates,
             rel[:2],
             rate[:2],
             self._plate_quat,
@@ -317,24 +339,28 @@ class KinovaBallBalanceEnv(MujocoLessonEnv):
             self._last_torque,
             (self.ball_radius, self.ball_mass),
         )
-        return np.concatenate(parts, out=self._obs).astype(np.float32)
+        return np.concatenate(parts, dtype=np.float32)  # each value rounded once, from float64
 
-    def _reward_terms(self, torque: np.ndarray, rel: np.ndarray, angles: np.ndarray) -> dict[str, float]:
-        """``R_ball``, ``R_plate``, ``R_control`` (the formula's magnitudes)."""
-        d2 = float(rel[0] ** 2 + rel[1] ** 2)
+    def _reward_terms(self, torque: tuple, ball: tuple, angles: tuple) -> dict[str, float]:
+        """``R_ball``, ``R_plate``, ``R_control`` (the formula's magnitudes), from the two torques
+        (N m), the ball's position on the plate (x, y, z, m) and the plate's angles (rad), as floats."""
+        t6, t7 = torque
+        x, y = ball[0], ball[1]
+        roll, pitch, yaw = angles
         return {
-            "R_ball": math.exp(-self.ball_reward_gain * d2),
-            "R_plate": self.plate_penalty * float(np.add.reduce(angles**2)),
-            "R_control": self.control_penalty * float(np.add.reduce(torque**2)),
+            "R_ball": math.exp(-self.ball_reward_gain * (x**2 + y**2)),
+            "R_plate": self.plate_penalty * (roll * roll + pitch * pitch + yaw * yaw),
+            "R_control": self.control_penalty * (t6 * t6 + t7 * t7),
         }
 
-    def _off_plate(self, rel: np.ndarray) -> bool:
+    def _off_plate(self, rel) -> bool:
+        """Whether a ball at ``rel`` (x, y, z in the plate frame, m) is off the plate."""
         h = self.plate_half_size
         return bool(abs(rel[0]) > h or abs(rel[1]) > h or rel[2] < 0.0)
 
     def ball_off_plate(self) -> bool:
         """Whether the ball has left the plate: its centre outside the plate's square or below its top."""
-        return self._off_plate(self.ball_on_plate()[0])
+        return self._off_plate(self._plate_state()[2])
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
@@ -367,24 +393,23 @@ class KinovaBallBalanceEnv(MujocoLessonEnv):
         self.data.ctrl[:] = 0.0
         mujoco.mj_forward(self.model, self.data)
         self._last_torque = np.zeros(2)
-        ball = self.ball_on_plate()
-        info = {"ball_position": ball[0][:2].copy(), "plate_angles": self.plate_angles(), "time": self.time}
-        return self._observation(ball), info
+        rel, rate, _, rpy = self._plate_state()
+        info = {"ball_position": rel[:2].copy(), "plate_angles": np.array(rpy), "time": self.time}
+        return self._observation((rel, rate)), info
 
     def step(self, action):
         a = self._checked(action)
         torque = self.TORQUE_LIMIT * a
-        self.data.ctrl[self._actuators] = torque
+        if self._ctrl is None:
+            self.data.ctrl[self._actuators] = torque
+        else:
+            self._ctrl[:] = torque
         self._simulate()
         self._last_torque = torque
-        ball = self.ball_on_plate()
-        rel = ball[0]
-        angles = self.plate_angles()
-        terms = self._reward_terms(torque, rel, angles)
+        rel, rate, position, rpy = self._plate_state()
+        terms = self._reward_terms(torque.tolist(), position, rpy)
         r_ball, r_plate, r_control = terms["R_ball"], terms["R_plate"], terms["R_control"]
         signed = {"ball_reward": r_ball, "plate_penalty": -r_plate, "control_penalty": -r_control}
         reward = float(sum(signed.values()))  # = R_ball - R_plate - R_control, exactly
-        info = {"ball_position": rel[:2].copy(), "plate_angles": angles, "time": float(self.data.time)}
-        info.update(terms)
-        info.update(signed)
-        return self._observation(ball), reward, self._off_plate(rel), False, info
+        info = {"ball_position": rel[:2].copy(), "plate_angles": np.array(rpy), "time": float(self.data.time), **terms, **signed}
+        return self._observation((rel, rate)), reward, self._off_plate(position), False, info

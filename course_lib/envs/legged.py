@@ -58,7 +58,8 @@ class LeggedRobotEnv(MujocoLessonEnv):
       them); ``standing_torques()``, ``foot_heights`` and ``_observation_bounds()``;
     * ``_reset_pose(rng, options) -> (joint_angles, joint_velocities, torso_velocity_xy)``: the
       reset's draws (``options`` replace them); ``_after_reset(joint_angles)`` (optional);
-    * ``_observation()``, ``_reward_terms(forward_velocity, action, position, rpy)`` (the
+    * ``_observation(rpy=None)`` (``rpy``: the torso's roll, pitch and yaw, when known),
+      ``_reward_terms(forward_velocity, action, position, rpy)`` (the
       original's terms, each with its sign, weighted by the attributes of ``ORIGINAL_REWARD_KEYWORDS``)
       and ``_termination_checks(position, rpy)`` (each of ``TERMINATION_RULES`` and whether it
       holds), from the torso's position ``(x, y, z)`` and its roll, pitch and yaw, given as floats.
@@ -269,7 +270,10 @@ class LeggedRobotEnv(MujocoLessonEnv):
         return self._first_rule(self.termination_checks())
 
     def _first_rule(self, checks: dict[str, bool]) -> str | None:
-        return next((rule for rule in self.TERMINATION_RULES if checks[rule]), None)
+        for rule in self.TERMINATION_RULES:
+            if checks[rule]:
+                return rule
+        return None
 
     # ------------------------------------------------------------------ Gymnasium's API
     def _joint_torques(self, action: np.ndarray) -> np.ndarray:
@@ -304,7 +308,7 @@ class LeggedRobotEnv(MujocoLessonEnv):
             "time": float(self.data.time),
             **terms,
         }
-        return self._observation(), reward, terminated, False, info
+        return self._observation(rpy), reward, terminated, False, info
 
     def _option(self, options: dict, key: str, size: int) -> np.ndarray | None:
         """``options[key]`` as ``size`` finite floats, ``None`` when absent; ``ValueError`` otherwise."""
@@ -334,13 +338,14 @@ class LeggedRobotEnv(MujocoLessonEnv):
             )
         m, d, r = self.model, self.data, self._root_qpos
         mujoco.mj_resetDataKeyframe(m, d, self._key)
-        d.qpos[self._qpos] = q
+        qpos, qvel = self._joint_index
+        d.qpos[qpos] = q
         d.qpos[r : r + 3] = 0.0
         d.qpos[r + 3 : r + 7] = (1.0, 0.0, 0.0, 0.0)
         mujoco.mj_kinematics(m, d)
         d.qpos[r + 2] = -float(self.foot_heights.min())  # the lowest foot on the floor
         d.qvel[:] = 0.0
-        d.qvel[self._qvel] = qd
+        d.qvel[qvel] = qd
         d.qvel[self._root_qvel : self._root_qvel + 2] = velocity  # the whole robot moves with the torso
         d.ctrl[:] = 0.0
         mujoco.mj_forward(m, d)

@@ -18,6 +18,8 @@ __all__ = ["MODELS_DIR", "model_path", "rpy_from_matrix", "MujocoLessonEnv"]
 #: The repository's ``models/`` folder (one folder per robot, MuJoCo Menagerie layout).
 MODELS_DIR = pathlib.Path(__file__).resolve().parent.parent.parent / "models"
 
+_BAD_QACC = int(mujoco.mjtWarning.mjWARN_BADQACC)  # index of MuJoCo's bad-acceleration warning counter
+
 
 def model_path(relative: str) -> pathlib.Path:
     """Absolute path of a model file under ``models/``, with a clear error when it is missing."""
@@ -167,7 +169,7 @@ class MujocoLessonEnv(gym.Env):
         mujoco.mj_comPos(m, d)
         mujoco.mj_comVel(m, d)
         # a qpos sum that is not finite: NaN or inf in qpos
-        if not math.isfinite(d.qpos.sum()) or self._warnings[mujoco.mjtWarning.mjWARN_BADQACC]:
+        if not math.isfinite(np.add.reduce(d.qpos)) or self._warnings[_BAD_QACC]:
             raise RuntimeError(f"{type(self).__name__}: the simulation became unstable (NaN or bad acceleration). Reset the env.")
 
     def render(self):

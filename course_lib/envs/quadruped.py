@@ -420,7 +420,8 @@ class QuadrupedWalkEnv(LeggedRobotEnv):
             total.append(friction)
         self._step_foot_forces = np.array(total) / n
 
-    def _observation(self) -> np.ndarray:
+    def _observation(self, rpy: tuple[float, float, float] | None = None) -> np.ndarray:
+        """The observation (``rpy``: unused, the quadruped observes its quaternion)."""
         o = self._obs
         parts = self._obs_parts
         parts[2] = self._torso_velocity().take(_XZY)
