@@ -1,8 +1,8 @@
-"""What portable floats cost: SB3 gradient updates of each lesson's agent with MKL's default code
-path against ``MKL_CBWR=COMPATIBLE`` (the code path that gives the same floats on Intel and AMD
-CPUs; see ``course_lib.torch_setup``).
+"""What portable floats cost: SB3 gradient updates of each lesson's agent with the machine's own
+code paths against portable floats (``COURSE_PORTABLE_FLOATS=1``: MKL's ``MKL_CBWR=COMPATIBLE``
+and torch's baseline kernels, ``ATEN_CPU_CAPABILITY=default``; see ``course_lib.torch_setup``).
 
-MKL reads ``MKL_CBWR`` when it starts, so each setting runs in a process of its own; the two
+Both libraries read their setting at their first use, so each setting runs in a process of its own; the two
 alternate over the rounds so that other work on the machine slows both alike, and each counts
 its fastest round. Prints, per lesson, milliseconds per update (``agent.train``) and the ratio::
 
@@ -42,11 +42,9 @@ def measure(lesson_name: str) -> float:
     return (time.perf_counter() - t0) / UPDATES
 
 
-def _child(lesson_name: str, setting: str | None) -> float:
-    env = {**os.environ, "COURSE_SHORT": ""}
-    env.pop("MKL_CBWR", None)
-    if setting:
-        env["MKL_CBWR"] = setting
+def _child(lesson_name: str, portable: bool) -> float:
+    env = {k: v for k, v in os.environ.items() if k not in ("MKL_CBWR", "ATEN_CPU_CAPABILITY")}
+    env.update(COURSE_SHORT="", COURSE_PORTABLE_FLOATS="1" if portable else "0")
     out = subprocess.run(
         [sys.executable, __file__, "--child", lesson_name], env=env, capture_output=True, text=True, check=True
     ).stdout
@@ -65,14 +63,14 @@ def main(argv=None) -> int:
     from course_lib.lessons import LESSONS
 
     names = args.lessons or list(LESSONS)
-    print(f"{'lesson':<22} {'default ms':>11} {'COMPATIBLE ms':>14} {'ratio':>6}")
+    print(f"{'lesson':<22} {'default ms':>11} {'portable ms':>12} {'ratio':>6}")
     for name in names:
-        best = {None: float("inf"), "COMPATIBLE": float("inf")}
+        best = {False: float("inf"), True: float("inf")}
         for _ in range(args.rounds):
-            for setting in best:
-                best[setting] = min(best[setting], _child(name, setting))
-        default, portable = best[None] * 1e3, best["COMPATIBLE"] * 1e3
-        print(f"{name:<22} {default:>11.2f} {portable:>14.2f} {portable / default:>6.2f}", flush=True)
+            for portable in best:
+                best[portable] = min(best[portable], _child(name, portable))
+        default, portable = best[False] * 1e3, best[True] * 1e3
+        print(f"{name:<22} {default:>11.2f} {portable:>12.2f} {portable / default:>6.2f}", flush=True)
     return 0
 
 

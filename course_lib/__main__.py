@@ -467,8 +467,8 @@ def build_parser() -> argparse.ArgumentParser:
             "--portable-floats",
             action="store_true",
             default=None,
-            help="the same numbers on every x86 CPU, Intel or AMD (MKL_CBWR=COMPATIBLE; updates 1.2-2.4x slower); "
-            "default: $COURSE_PORTABLE_FLOATS",
+            help="the same numbers on every x86 CPU, Intel or AMD (MKL_CBWR=COMPATIBLE, ATEN_CPU_CAPABILITY=default; "
+            "updates 1.7-3x slower); default: $COURSE_PORTABLE_FLOATS",
         )
 
     p = sub.add_parser("train", help="train a lesson's agent (checkpoints under runs/)")

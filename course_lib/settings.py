@@ -10,6 +10,7 @@ Variable                     Meaning                                            
 ``COURSE_TORCH_THREADS``     torch's CPU threads where ``configure_torch`` or the CLI's  1
                              ``--threads`` is given no number (:func:`torch_threads`)
 ``COURSE_PORTABLE_FLOATS``   the same floats on every x86 CPU (``MKL_CBWR=COMPATIBLE``,  off
+                             ``ATEN_CPU_CAPABILITY=default``, updates 1.7-3x
                              slower) where ``configure_torch`` or the CLI's
                              ``--portable-floats`` does not choose
                              (:func:`portable_floats`)

@@ -7,11 +7,15 @@ from the first updates on (an AMD EPYC gave -126.13943654438481 where an Intel X
 -126.13943684240803 for the same TD3 episode, of an earlier version of the golden tests' TD3 run),
 and the difference grows over a long run. MKL's conditional numerical reproducibility mode
 ``MKL_CBWR=COMPATIBLE`` takes one code path on every x86 CPU: both machines gave
--126.13943645497784 for that episode. It costs speed: 1.2 to 2.4 times the time per gradient
-update (``benchmarks/portable_floats.py``), so it is not the default; ``portable_floats=True``
-(or ``COURSE_PORTABLE_FLOATS=1``, or the CLI's ``--portable-floats``) turns it on. MKL reads the
-setting once, at its first use: it must be chosen before the first matrix product of the
-process, which :func:`configure_torch` (the first thing the CLI and the notebooks do with torch)
+-126.13943645497784 for that episode. Torch's own kernels pick their instruction set too
+(AVX-512 on that Xeon, AVX2 on that EPYC), and that also changes the last digits: with MKL's
+path fixed, the golden TD3 run's second episode is -141.43425050153746 with the Xeon's AVX-512
+and -141.434245260054 with torch held to its baseline kernels. Portable floats therefore fix
+both: ``MKL_CBWR=COMPATIBLE`` and ``ATEN_CPU_CAPABILITY=default``. They cost speed
+(``benchmarks/portable_floats.py``), so they are not the default; ``portable_floats=True`` (or
+``COURSE_PORTABLE_FLOATS=1``, or the CLI's ``--portable-floats``) turns them on. Both libraries
+read their setting at their first use: it must be chosen before the process's first matrix
+product, which :func:`configure_torch` (the first thing the CLI and the notebooks do with torch)
 is.
 
 The course's environment variables are read in :mod:`course_lib.settings`.
@@ -39,6 +43,10 @@ __all__ = [
 
 #: MKL's setting for one code path on every x86 CPU, and the variable MKL reads it from.
 MKL_PORTABLE, MKL_VARIABLE = "COMPATIBLE", "MKL_CBWR"
+#: Torch's setting for its baseline kernels (no AVX2 or AVX-512), and the variable it reads.
+ATEN_PORTABLE, ATEN_VARIABLE = "default", "ATEN_CPU_CAPABILITY"
+#: What portable floats set: variable -> value.
+PORTABLE_SETTINGS = {MKL_VARIABLE: MKL_PORTABLE, ATEN_VARIABLE: ATEN_PORTABLE}
 
 
 def environment_portable_floats() -> bool:
@@ -59,9 +67,15 @@ def environment_threads() -> int:
 
 
 def portable_floats_set() -> bool:
-    """Is ``MKL_CBWR=COMPATIBLE`` set for this process (by :func:`configure_torch` or the user),
-    the portable floats that a published agent's record states?"""
-    return os.environ.get(MKL_VARIABLE, "").strip().upper() == MKL_PORTABLE
+    """Are portable floats (:data:`PORTABLE_SETTINGS`) set for this process (by
+    :func:`configure_torch` or the user), as a published agent's record states?"""
+    current = _portable_variables()
+    return all((current[k] or "").strip().lower() == v.lower() for k, v in PORTABLE_SETTINGS.items())
+
+
+def _portable_variables() -> dict[str, str | None]:
+    """The values of :data:`PORTABLE_SETTINGS`' variables in this process (``None``: unset)."""
+    return {MKL_VARIABLE: os.environ.get(MKL_VARIABLE), ATEN_VARIABLE: os.environ.get(ATEN_VARIABLE)}
 
 
 def configure_torch(threads: int | None = None, flush_denormal: bool = True, portable_floats: bool | None = None) -> int:
@@ -77,21 +91,20 @@ def configure_torch(threads: int | None = None, flush_denormal: bool = True, por
       arithmetic is many times slower (a biped critic's forward pass took 83 ms instead of 6 ms).
     * ``portable_floats``: the same floats on every x86 CPU, at a cost in speed (see the module
       docstring); by default ``$COURSE_PORTABLE_FLOATS`` (read only where ``portable_floats`` is
-      not given). It sets ``MKL_CBWR=COMPATIBLE`` for
-      this process and the processes it starts, and has an effect only before the process's
-      first matrix product. A ``MKL_CBWR`` set by the user is kept; one that contradicts
-      ``portable_floats=True`` is a :class:`ValueError`.
+      not given). It sets ``MKL_CBWR=COMPATIBLE`` and ``ATEN_CPU_CAPABILITY=default``
+      (:data:`PORTABLE_SETTINGS`) for this process and the processes it starts, and has an
+      effect only before the process's first matrix product. A setting the user made to the
+      same value is kept; one that contradicts ``portable_floats=True`` is a :class:`ValueError`.
     """
     if portable_floats is None:
         portable_floats = environment_portable_floats()
     if portable_floats:
-        current = os.environ.get(MKL_VARIABLE)
-        if current is None:
-            os.environ[MKL_VARIABLE] = MKL_PORTABLE
-        elif current.strip().upper() != MKL_PORTABLE:
-            raise ValueError(
-                f"Portable floats need {MKL_VARIABLE}={MKL_PORTABLE}, but {MKL_VARIABLE}={current!r} is set: unset it."
-            )
+        for variable, current in _portable_variables().items():
+            value = PORTABLE_SETTINGS[variable]
+            if current is None:
+                os.environ[variable] = value
+            elif current.strip().lower() != value.lower():
+                raise ValueError(f"Portable floats need {variable}={value}, but {variable}={current!r} is set: unset it.")
     if threads is None:
         threads = environment_threads()
     if int(threads) < 1:

@@ -41,7 +41,8 @@ def test_bad_thread_counts_are_refused(monkeypatch):
 def test_portable_floats_are_asked_for_by_argument_or_variable(monkeypatch):
     from course_lib.torch_setup import environment_portable_floats, portable_floats_set
 
-    monkeypatch.delenv("MKL_CBWR", raising=False)
+    monkeypatch.delenv("MKL_CBWR", raising=False)  # put back after the test, as the next one is
+    monkeypatch.delenv("ATEN_CPU_CAPABILITY", raising=False)
     for raw, on in (("", False), ("0", False), ("off", False), ("1", True), ("Yes", True)):
         monkeypatch.setenv("COURSE_PORTABLE_FLOATS", raw)
         assert environment_portable_floats() is on
@@ -50,11 +51,16 @@ def test_portable_floats_are_asked_for_by_argument_or_variable(monkeypatch):
         configure_torch(1)
     monkeypatch.delenv("COURSE_PORTABLE_FLOATS")
     configure_torch(1)
-    assert "MKL_CBWR" not in os.environ  # not the default: it costs speed
+    assert "MKL_CBWR" not in os.environ and "ATEN_CPU_CAPABILITY" not in os.environ  # not the default: it costs speed
     assert not portable_floats_set()
     configure_torch(1, portable_floats=True)
     assert os.environ["MKL_CBWR"] == "COMPATIBLE"  # for this process's MKL and those it starts
+    assert os.environ["ATEN_CPU_CAPABILITY"] == "default"  # and torch's baseline kernels
     assert portable_floats_set()  # what a published agent's record states
     monkeypatch.setenv("MKL_CBWR", "AVX2")
     with pytest.raises(ValueError, match="MKL_CBWR='AVX2' is set"):
+        configure_torch(1, portable_floats=True)
+    monkeypatch.setenv("MKL_CBWR", "COMPATIBLE")
+    monkeypatch.setenv("ATEN_CPU_CAPABILITY", "avx2")
+    with pytest.raises(ValueError, match="ATEN_CPU_CAPABILITY='avx2' is set"):
         configure_torch(1, portable_floats=True)

@@ -303,26 +303,40 @@ def test_seeded_training_gives_the_recorded_numbers(name, tmp_path):
     _assert_close(_run(name, tmp_path), golden[name], name)
 
 
-#: The TD3 run's episode rewards with portable floats: MKL_CBWR=COMPATIBLE's, recorded on the
-#: Xeon. MKL documents COMPATIBLE as one code path on every x86 CPU; for an earlier version of
-#: this run (with a critic warm-up, since removed) its second episode was measured the same to
-#: the last bit on an Intel Xeon and an AMD EPYC (-126.13943645497784, where without portable
-#: floats the Xeon gave -126.13943684240803 and the EPYC -126.13943654438481).
-PORTABLE_TD3_REWARDS = [-396.08242988586426, -141.43425050153746, -504.0900492668152]
+#: The TD3 run's episode rewards with portable floats (MKL_CBWR=COMPATIBLE and
+#: ATEN_CPU_CAPABILITY=default), recorded on an Intel Xeon. MKL documents COMPATIBLE as one code
+#: path on every x86 CPU; for an earlier version of this run (with a critic warm-up, since
+#: removed) MKL's COMPATIBLE path alone gave its second episode the same to the last bit on an
+#: Intel Xeon and an AMD EPYC (-126.13943645497784, where without it the Xeon gave
+#: -126.13943684240803 and the EPYC -126.13943654438481). Torch's own kernels are held too: with
+#: the Xeon's AVX-512 kernels this run's second episode is -141.43425050153746.
+PORTABLE_TD3_REWARDS = [-396.08242988586426, -141.434245260054, -504.09004831314087]
 
 
-def test_portable_floats_give_one_answer_on_every_x86_cpu():
-    """A fresh process (MKL reads its setting once) with COURSE_PORTABLE_FLOATS=1."""
+def _portable_td3_rewards(**env_vars) -> list[float]:
+    """The TD3 run's episode rewards in a fresh process (MKL reads its setting once) with
+    COURSE_PORTABLE_FLOATS=1 and ``env_vars``."""
     code = (
         "import json, os, sys; sys.path.insert(0, 'tests'); os.environ.pop('COURSE_SHORT', None)\n"
         "import course_lib; course_lib.configure_torch(1)\n"
         "import test_training_golden as g; print(json.dumps(g.run_td3()['episode_rewards']))"
     )
-    env = {**os.environ, "COURSE_PORTABLE_FLOATS": "1"}
-    env.pop("MKL_CBWR", None)
+    env = {k: v for k, v in os.environ.items() if k not in ("MKL_CBWR", "ATEN_CPU_CAPABILITY")}
+    env.update(COURSE_PORTABLE_FLOATS="1", **env_vars)
     root = pathlib.Path(__file__).resolve().parent.parent
     out = subprocess.run([sys.executable, "-c", code], env=env, cwd=root, capture_output=True, text=True, check=True).stdout
-    assert json.loads(out.strip().splitlines()[-1]) == PORTABLE_TD3_REWARDS
+    return json.loads(out.strip().splitlines()[-1])
+
+
+def test_portable_floats_give_one_answer_on_every_x86_cpu():
+    """Exact between two runs on this machine: with its own instruction sets, and with MKL's
+    and oneDNN's held to the baseline ones another CPU may be limited to (portable floats hold
+    MKL's code path and torch's kernels; these ask more of them); tolerant against the recorded
+    values (recorded on one machine)."""
+    own = _portable_td3_rewards()
+    restricted = _portable_td3_rewards(MKL_ENABLE_INSTRUCTIONS="SSE4_2", ONEDNN_MAX_CPU_ISA="SSE41")
+    assert own == restricted
+    _assert_same(own, PORTABLE_TD3_REWARDS, "portable td3", RTOL)
 
 
 def test_the_tolerance_sees_a_small_real_change(monkeypatch):
