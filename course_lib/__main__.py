@@ -282,12 +282,6 @@ def cmd_train(args) -> int:
         raise SystemExit("error: --publish is refused in short mode, whose agents are not trained: unset COURSE_SHORT.")
     run_dir = pathlib.Path(args.run_dir or f"runs/{lesson.pretrained}_seed{args.seed}")
     args.checkpoint_dir = run_dir  # for the message of an interrupted run
-    if args.resume:  # the checkpoint complete, undamaged and of this seed, before anything is trained
-        from .training.checkpoints import CHECKPOINT_FILES, prepare_run_dir
-        from .training.es_rl import ES_CHECKPOINT_FILES
-
-        marker = ES_CHECKPOINT_FILES["state"] if kind == "es" else CHECKPOINT_FILES["state"]
-        prepare_run_dir(run_dir, marker, resume=True, seed=args.seed)
     t0 = time.perf_counter()
 
     def bar_report(model, early: bool = False) -> dict:  # the bar on the CLI's own resets (seed 0); the tests draw others
@@ -331,6 +325,7 @@ def cmd_train(args) -> int:
             checkpoint_dir=run_dir,
             resume=args.resume,
             overwrite=args.overwrite,
+            expect_seed=args.seed,
             stop_condition=stop_condition,
             short=short,
         )
@@ -347,6 +342,7 @@ def cmd_train(args) -> int:
             checkpoint_dir=run_dir,
             resume=args.resume,
             overwrite=args.overwrite,
+            expect_seed=args.seed,
             progress_bar=progress,
             stop_condition=stop_condition,
             short=short,
@@ -410,7 +406,7 @@ def cmd_baseline(args) -> int:
     """Plain TD3 on an ES-TD3 lesson's env, same networks and TD3 settings, for a step budget."""
     from .agents.builders import build_agent
     from .training import train
-    from .training.checkpoints import CHECKPOINT_FILES, prepare_run_dir, save_final
+    from .training.checkpoints import save_final
 
     lesson = _lesson(args.lesson)
     if lesson.baseline is None:
@@ -425,14 +421,13 @@ def cmd_baseline(args) -> int:
     env = lesson.make_env()
     agent = build_agent("td3", env, config=config, seed=args.seed)
     args.checkpoint_dir = run_dir  # for the message of an interrupted run
-    if args.resume:  # complete, undamaged and of this seed, before anything is trained
-        prepare_run_dir(run_dir, CHECKPOINT_FILES["state"], resume=True, seed=args.seed)
     result = train(
         agent,
         options=options,
         checkpoint_dir=run_dir,
         resume=args.resume,
         overwrite=args.overwrite,
+        expect_seed=args.seed,
         progress_bar=not args.no_progress,
     )
     result.info["command"] = "python -m course_lib " + " ".join(shlex.quote(a) for a in args.argv)

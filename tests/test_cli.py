@@ -153,7 +153,7 @@ def test_the_es_workers_build_the_lessons_env(tmp_path, monkeypatch, original_re
     monkeypatch.setitem(LESSONS, "biped", lesson)
     seen = {}
 
-    def look(trainer, resume=False, overwrite=False):
+    def look(trainer, resume=False, overwrite=False, expect_seed=None):
         seen["env_fn"], seen["agent_env"] = trainer.env_fn, trainer.agent.get_env().envs[0]
         raise _Captured
 

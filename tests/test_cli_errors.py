@@ -287,7 +287,7 @@ def test_the_ray_address_variable_is_the_default_of_ray_address(monkeypatch, tmp
     monkeypatch.setenv("COURSE_SHORT", "1")
     seen = []
 
-    def look(trainer, resume=False, overwrite=False):
+    def look(trainer, resume=False, overwrite=False, expect_seed=None):
         seen.append((trainer.options.parallel_backend, trainer.options.ray_address))
         raise _Captured
 

@@ -41,6 +41,7 @@ __all__ = [
     "CHECKPOINT_FORMAT",
     "CheckpointError",
     "CheckpointWarning",
+    "ES_CHECKPOINT_FILES",
     "NothingToResume",
     "ReplayableReset",
     "RunExistsError",
@@ -66,6 +67,14 @@ CHECKPOINT_FILES = {
     "result": "result.json",
     "rng": "rng_state.npz",
     "state": "state.json",
+}
+#: Files of a checkpoint of the evolution strategy (``es_state.json`` is the marker).
+ES_CHECKPOINT_FILES = {
+    "agent": "agent.pt",
+    "buffer": "replay_buffer.npz",
+    "result": "es_result.json",
+    "search": "es_search.npz",
+    "state": "es_state.json",
 }
 #: The version of the checkpoint layout that :func:`write_checkpoint` writes and
 #: :func:`read_checkpoint` reads (earlier versions wrote pickles, which are not read).
@@ -225,15 +234,7 @@ def prepare_run_dir(directory, marker: str, resume: bool, overwrite: bool = Fals
                 f"Resume with --seed {recorded}, or train seed {seed} into another --run-dir."
             )
     elif d.is_dir():
-        known = {
-            *CHECKPOINT_FILES.values(),
-            marker,
-            *LEGACY_FILES,
-            *RUN_OUTPUTS,
-            "es_state.json",
-            "es_search.npz",
-            "es_result.json",
-        }
+        known = {*CHECKPOINT_FILES.values(), *ES_CHECKPOINT_FILES.values(), marker, *LEGACY_FILES, *RUN_OUTPUTS}
         held = sorted(p.name for p in d.iterdir() if p.name in known)
         if held and not overwrite:
             raise RunExistsError(

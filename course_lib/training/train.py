@@ -103,6 +103,7 @@ def train(
     checkpoint_dir=None,
     resume: bool = False,
     overwrite: bool = False,
+    expect_seed: int | None = None,
     progress_bar: bool = True,
     callbacks=(),
     stop_condition=None,
@@ -136,6 +137,8 @@ def train(
         A new run (``resume=False``) refuses a ``checkpoint_dir`` that holds a run
         (:class:`~course_lib.training.checkpoints.RunExistsError`); ``overwrite=True`` deletes
         that run's files first. The folder is checked for writing before training starts.
+    expect_seed : int, optional
+        With ``resume``: refuse a checkpoint that records another seed (the CLI's ``--seed``).
     progress_bar : bool
         Show a progress bar over episodes.
     callbacks : sequence of SB3 callbacks
@@ -166,7 +169,7 @@ def train(
     if resume and not checkpoint_dir:
         raise ValueError("resume=True needs the checkpoint_dir to resume from.")
     if checkpoint_dir:
-        prepare_run_dir(checkpoint_dir, CHECKPOINT_FILES["state"], resume, overwrite)
+        prepare_run_dir(checkpoint_dir, CHECKPOINT_FILES["state"], resume, overwrite, seed=expect_seed)
     if env is not None:
         agent.set_env(env)
     base = _base_env(agent)

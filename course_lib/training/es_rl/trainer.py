@@ -19,6 +19,7 @@ from stable_baselines3 import TD3
 
 from ..callbacks import RunMonitor
 from ..checkpoints import (
+    ES_CHECKPOINT_FILES,
     load_tree,
     prepare_run_dir,
     restore_agent,
@@ -38,15 +39,6 @@ from .problem import acting_with, actor_vector, episode_seeds, improve_half, loa
 from .result import ESResult
 
 __all__ = ["ES_CHECKPOINT_FILES", "ESTrainer", "GenerationMonitor", "effective_options", "train_es"]
-
-#: Files of an ES checkpoint directory (``es_state.json`` is written last and marks completion).
-ES_CHECKPOINT_FILES = {
-    "agent": "agent.pt",
-    "buffer": "replay_buffer.npz",
-    "result": "es_result.json",
-    "search": "es_search.npz",
-    "state": "es_state.json",
-}
 
 
 def effective_options(options: ESTrainingOptions, short: bool) -> ESTrainingOptions:
@@ -317,7 +309,7 @@ class ESTrainer:
         return episode_seeds(self.base_seed, generation, n, episodes)
 
     # ------------------------------------------------------------------ training
-    def train(self, resume: bool = False, overwrite: bool = False) -> ESResult:
+    def train(self, resume: bool = False, overwrite: bool = False, expect_seed: int | None = None) -> ESResult:
         """Run generations until the stop criterion or ``max_generations``; return the history.
 
         ``resume=True`` continues from the checkpoint in ``checkpoint_dir`` (distribution, RNG
@@ -325,11 +317,12 @@ class ESTrainer:
         uninterrupted run would have; a checkpoint with a file missing or changed is refused
         (:class:`~course_lib.training.checkpoints.CheckpointError`). A new run refuses a
         ``checkpoint_dir`` that holds a run unless ``overwrite=True``, which deletes that run's
-        files; the folder is checked for writing before training starts.
+        files; the folder is checked for writing before training starts. ``expect_seed``: a
+        checkpoint of another seed is refused (the CLI's ``--seed`` with ``--resume``).
         """
         opts = self.effective_options()
         if self.checkpoint_dir is not None:
-            prepare_run_dir(self.checkpoint_dir, ES_CHECKPOINT_FILES["state"], resume, overwrite)
+            prepare_run_dir(self.checkpoint_dir, ES_CHECKPOINT_FILES["state"], resume, overwrite, seed=expect_seed)
         elif resume:
             raise ValueError("resume=True needs the checkpoint_dir to resume from.")
         if resume:
@@ -396,6 +389,7 @@ def train_es(
     checkpoint_dir=None,
     resume: bool = False,
     overwrite: bool = False,
+    expect_seed: int | None = None,
     stop_condition=None,
     short: bool | None = None,
     callbacks=(),
@@ -420,4 +414,4 @@ def train_es(
         short=short,
         callbacks=callbacks,
     )
-    return trainer.train(resume=resume, overwrite=overwrite)
+    return trainer.train(resume=resume, overwrite=overwrite, expect_seed=expect_seed)
