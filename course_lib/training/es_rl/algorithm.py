@@ -208,7 +208,9 @@ class ESTD3(TD3):
         if opts.population_actor_steps:
             population = improve_half(self, population, opts.population_actor_steps)
         candidates = np.vstack([population, actor_vector(self)[None]])
-        seeds = episode_seeds(search.base_seed, search.generation, len(candidates), opts.evaluations_per_individual)
+        seeds = episode_seeds(
+            search.base_seed, search.generation, len(candidates), opts.evaluations_per_individual, opts.common_resets
+        )
         results = evaluator.evaluate(candidates, seeds)
         fitness = np.array([np.mean(r) for r, _ in results], dtype=np.float64)
         steps, episodes = store_transitions(self, results)

@@ -40,6 +40,10 @@ class ESTrainingOptions(CommonOptions):
         Gradient epochs of the TD3 agent per generation (0: pure CEM, the TD3 agent only acts).
     evaluations_per_individual : int
         Greedy episodes per actor; its fitness is their mean return.
+    common_resets : bool
+        Every actor of a generation is scored on the same resets (common random numbers: the
+        actors are ranked by what they do, not by the luck of their starting states). Off (the
+        original's loop, the default): each actor gets resets of its own.
     population_update_method : {"WeightedMixing", "UniformMixing"}
     initial_standard_deviation, initial_standard_deviation_bias : float
         Initial standard deviation of the weights and of the biases.
@@ -103,6 +107,7 @@ class ESTrainingOptions(CommonOptions):
     max_generations: int = 100
     train_epochs: int = 10
     evaluations_per_individual: int = 1
+    common_resets: bool = False
     population_update_method: str = "WeightedMixing"
     initial_standard_deviation: float = 0.25
     initial_standard_deviation_bias: float = 0.25
@@ -156,7 +161,7 @@ class ESTrainingOptions(CommonOptions):
                 raise ValueError(
                     f"{w('ray_address')} names a Ray cluster: it goes with parallel_backend='ray', not {self.parallel_backend!r}."
                 )
-        for name in ("inject_rl_actor", "progress_bar"):
+        for name in ("inject_rl_actor", "common_resets", "progress_bar"):
             if not isinstance(getattr(self, name), (bool, int)):
                 raise ValueError(f"{w(name)} must be True or False, got {getattr(self, name)!r}.")
             setattr(self, name, bool(getattr(self, name)))

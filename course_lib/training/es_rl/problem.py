@@ -72,11 +72,12 @@ def initial_variance(module: th.nn.Module, std: float, std_bias: float) -> np.nd
     return np.where(bias_mask(module), float(std_bias) ** 2, float(std) ** 2)
 
 
-def episode_seeds(base_seed: int, generation: int, n: int, episodes: int) -> np.ndarray:
+def episode_seeds(base_seed: int, generation: int, n: int, episodes: int, common: bool = False) -> np.ndarray:
     """Reset seeds of generation ``generation`` (0-based): row ``i`` for individual ``i``, one
-    per episode."""
+    per episode. ``common``: every row is the first row (all individuals on the same resets)."""
     ss = np.random.SeedSequence([int(base_seed), 2, int(generation)])
-    return ss.generate_state(n * episodes, dtype=np.uint32).astype(np.int64).reshape(n, episodes)
+    seeds = ss.generate_state(n * episodes, dtype=np.uint32).astype(np.int64).reshape(n, episodes)
+    return np.repeat(seeds[:1], n, axis=0) if common else seeds
 
 
 def store_transitions(agent, results) -> tuple[int, int]:

@@ -313,8 +313,9 @@ class ESTrainer:
         return improve_half(self.agent, population, steps)
 
     def episode_seeds(self, generation: int, n: int, episodes: int) -> np.ndarray:
-        """Reset seeds of generation ``generation``: row ``i`` for individual ``i``, one per episode."""
-        return episode_seeds(self.base_seed, generation, n, episodes)
+        """Reset seeds of generation ``generation``: row ``i`` for individual ``i``, one per
+        episode (the same row for all with ``common_resets``)."""
+        return episode_seeds(self.base_seed, generation, n, episodes, self.options.common_resets)
 
     # ------------------------------------------------------------------ training
     def train(self, resume: bool = False, overwrite: bool = False, expect_seed: int | None = None) -> ESResult:
