@@ -68,6 +68,26 @@ def test_clip_each_parameter_is_per_parameter():
     np.testing.assert_allclose(b.grad.numpy(), [0.3, 0.4])
 
 
+def test_clip_each_parameter_equals_the_per_tensor_rule_exactly():
+    """The batched clip gives, bit for bit, the per-tensor rule g * (t / (||g|| + 1e-12)) where
+    ||g|| > t, on gradients of a biped-sized actor at scales below, around and above t; a
+    missing gradient is skipped."""
+    gen = th.Generator().manual_seed(0)
+    shapes = [(400, 44), (400,), (300, 400), (300,), (10, 300), (10,)]
+    for scale in (0.001, 0.05, 0.3, 3.0):
+        grads = [th.randn(s, generator=gen) * scale * float(th.rand((), generator=gen) * 3) for s in shapes]
+        params = [th.nn.Parameter(th.zeros(s)) for s in shapes]
+        for p, g in zip(params, grads):
+            p.grad = g.clone()
+        params.append(th.nn.Parameter(th.zeros(2)))  # no gradient
+        clip_each_parameter(params, 1.0)
+        for p, g in zip(params, grads):
+            norm = th.linalg.vector_norm(g)
+            expected = g * (1.0 / (norm + 1e-12)) if norm > 1.0 else g
+            assert th.equal(p.grad, expected)
+        assert params[-1].grad is None
+
+
 def test_threshold_applies_inside_optimizer_steps():
     agent = small_agent()
     opt = agent.policy.critic.optimizer

@@ -22,13 +22,23 @@ _HOOK_ATTR = "_course_gradient_threshold"
 
 @th.no_grad()
 def clip_each_parameter(params, threshold: float) -> None:
-    """Scale each parameter's gradient down to L2 norm ``threshold`` where it is larger."""
-    for p in params:
-        if p.grad is None:
-            continue
-        norm = th.linalg.vector_norm(p.grad)
-        if norm > threshold:
-            p.grad.mul_(threshold / (norm + 1e-12))
+    """Scale each parameter's gradient down to L2 norm ``threshold`` where it is larger.
+
+    Each gradient ``g`` with ``||g|| > threshold`` becomes ``g * (threshold / (||g|| + 1e-12))``
+    (float32, the factor computed per tensor); the others are left as they are. All of a group's
+    norms are taken in one ``torch._foreach_norm`` call and all the rescaling in one
+    ``torch._foreach_mul_`` (the kernels torch's own optimisers and ``clip_grad_norm_`` use), with
+    one comparison read back for the group instead of one per tensor.
+    """
+    grads = [p.grad for p in params if p.grad is not None]
+    if not grads:
+        return
+    norms = th.stack(th._foreach_norm(grads))
+    over = norms > threshold
+    if not bool(over.any()):
+        return
+    factors = th.where(over, threshold / (norms + 1e-12), th.ones_like(norms))
+    th._foreach_mul_(grads, list(factors.unbind()))
 
 
 def optimizers_of(model) -> dict[str, th.optim.Optimizer]:
