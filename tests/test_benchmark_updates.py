@@ -21,7 +21,11 @@ def _load_benchmark():
     spec = importlib.util.spec_from_file_location("benchmark_updates", path)
     module = importlib.util.module_from_spec(spec)
     sys.modules[spec.name] = module  # dataclasses look their module up by name
-    spec.loader.exec_module(module)
+    sys.path.insert(0, str(path.parent))  # its sibling modules (update_plain, ...), as when run as a script
+    try:
+        spec.loader.exec_module(module)
+    finally:
+        sys.path.remove(str(path.parent))
     return module
 
 

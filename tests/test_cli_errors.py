@@ -14,7 +14,7 @@ import zipfile
 import pytest
 import torch
 
-import course_lib.__main__ as cli
+import course_lib.cli.parser as cli  # build_parser binds each command to its function: patch them here
 from course_lib.__main__ import main
 from course_lib.torch_setup import THREADS_VARIABLE, environment_threads
 

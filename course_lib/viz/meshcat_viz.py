@@ -22,9 +22,7 @@ a message saying what to do; :func:`try_show` prints that message instead of rai
 
 from __future__ import annotations
 
-import base64
 import contextlib
-import threading
 import types
 import warnings
 from pathlib import Path
@@ -32,102 +30,12 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from .recording import GeomSpec, Trajectory, body_names, body_poses, triangle_mesh, visual_geoms
+from .geometry import GeomSpec, body_names, triangle_mesh, visual_geoms
+from .meshcat_geometry import _Y_TO_Z, FLOOR_TILE, _checker_colours, _frame_steps, _hex_colour, _mesh_geometry, _pose_matrix
+from .meshcat_support import ViewerUnavailable, _call_with_timeout, _Lowered, _meshcat, _offline_html, _plain
+from .recording import Trajectory, body_poses
 
 __all__ = ["MeshcatScene", "ViewerUnavailable", "try_show"]
-
-_INSTALL_HINT = "Install it with `pip install meshcat` (or `pip install course-lib[viz]`)."
-
-
-class ViewerUnavailable(RuntimeError):
-    """A 3-D viewer (its package or its server) is not available; the message says why and what to do."""
-
-
-# ----------------------------------------------------------------------------------------------
-# meshcat access
-# ----------------------------------------------------------------------------------------------
-
-
-def _meshcat():
-    """Import meshcat (quietly: its server module imports a deprecated pyzmq module) or explain why not."""
-    try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", DeprecationWarning)
-            import meshcat
-            import meshcat.animation
-            import meshcat.commands
-            import meshcat.geometry
-            import meshcat.path
-    except ImportError as exc:
-        raise ViewerUnavailable(f"The meshcat 3-D viewer is not available ({exc}). {_INSTALL_HINT}") from exc
-    return meshcat
-
-
-def _plain(value):
-    """Replace numpy scalars/arrays by Python objects: meshcat's msgpack encoder rejects numpy types."""
-    if isinstance(value, dict):
-        return {k: _plain(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [_plain(v) for v in value]
-    if isinstance(value, np.ndarray):
-        return _plain(value.tolist())
-    if isinstance(value, np.generic):
-        return value.item()
-    return value
-
-
-class _Lowered:
-    """An already-lowered meshcat command, for ``ViewerWindow.send``."""
-
-    def __init__(self, data: dict):
-        self.data = data
-
-    def lower(self) -> dict:
-        return self.data
-
-
-def _call_with_timeout(fn, timeout: float, what: str):
-    """Run ``fn()`` in a helper thread; raise :class:`ViewerUnavailable` if it takes longer than ``timeout``."""
-    result: dict = {}
-
-    def target():
-        try:
-            result["value"] = fn()
-        except BaseException as exc:  # re-raised in the caller's thread
-            result["error"] = exc
-
-    thread = threading.Thread(target=target, daemon=True, name="meshcat-start")
-    thread.start()
-    thread.join(timeout)
-    if thread.is_alive():
-        raise ViewerUnavailable(f"{what} did not finish within {timeout:g} s.")
-    if "error" in result:
-        raise ViewerUnavailable(f"{what} failed: {result['error']}") from result["error"]
-    return result["value"]
-
-
-def _hex_colour(rgba: np.ndarray) -> int:
-    r, g, b = (int(round(float(np.clip(c, 0.0, 1.0)) * 255)) for c in rgba[:3])
-    return (r << 16) | (g << 8) | b
-
-
-def _pose_matrix(pos: np.ndarray, quat: np.ndarray) -> np.ndarray:
-    """4x4 homogeneous transform from a position and a MuJoCo ``(w, x, y, z)`` quaternion."""
-    mat = np.zeros(9)
-    mujoco.mju_quat2Mat(mat, np.asarray(quat, dtype=float))
-    out = np.eye(4)
-    out[:3, :3] = mat.reshape(3, 3)
-    out[:3, 3] = pos
-    return out
-
-
-# three.js cylinders run along y, MuJoCo's along z: rotate +90 degrees about x.
-_Y_TO_Z = np.array([[1.0, 0, 0, 0], [0, 0, -1.0, 0], [0, 1.0, 0, 0], [0, 0, 0, 1.0]])
-
-
-# ----------------------------------------------------------------------------------------------
-# The scene
-# ----------------------------------------------------------------------------------------------
 
 
 class MeshcatScene:
@@ -509,74 +417,6 @@ class MeshcatScene:
     def __repr__(self) -> str:
         state = f"live at {self._vis.url()}" if self._vis is not None else "no server"
         return f"<MeshcatScene {len(self._objects)} geoms on {len(self._posed_bodies)} moving bodies, {state}>"
-
-
-#: Side of a floor square in the 3-D view, m (0.2 m for a robot smaller than half a metre).
-FLOOR_TILE = 0.5
-
-
-def _checker_colours(model: mujoco.MjModel) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
-    """The two colours of the model's first 2-D (checker) texture, as MuJoCo's renders show the
-    floor; a neutral pair when the model has none."""
-    for t in range(model.ntex):
-        if int(model.tex_type[t]) != int(mujoco.mjtTexture.mjTEXTURE_2D) or model.tex_nchannel[t] < 3:
-            continue
-        n, w, h = int(model.tex_nchannel[t]), int(model.tex_width[t]), int(model.tex_height[t])
-        adr = int(model.tex_adr[t])
-        pixels = model.tex_data[adr : adr + w * h * n].reshape(h * w, n)[:, :3]
-        colours, counts = np.unique(pixels, axis=0, return_counts=True)
-        if len(colours) >= 2:
-            first, second = colours[np.argsort(counts)[::-1][:2]] / 255.0
-            return tuple(first.tolist()), tuple(second.tolist())
-    return (0.55, 0.6, 0.65), (0.4, 0.45, 0.5)
-
-
-def _mesh_geometry(g, vertices: np.ndarray, faces: np.ndarray, normals: np.ndarray):
-    """A ``TriangularMeshGeometry`` that also sends vertex normals (meshcat's omits them)."""
-
-    class _MeshWithNormals(g.TriangularMeshGeometry):
-        def lower(self, object_data):
-            data = super().lower(object_data)
-            data["data"]["attributes"]["normal"] = g.pack_numpy_array(np.asarray(normals, dtype=np.float32).T)
-            return data
-
-    return _MeshWithNormals(vertices, faces)
-
-
-def _frame_steps(times: np.ndarray, fps: float) -> list[tuple[int, int]]:
-    """``(frame, step)`` pairs: for each animation frame, the first recorded step that falls in it."""
-    if len(times) == 0:
-        return []
-    frames = np.round((np.asarray(times) - times[0]) * fps).astype(int)
-    _, first = np.unique(frames, return_index=True)
-    return [(int(frames[i]), int(i)) for i in first]
-
-
-def _js_command(command: dict) -> str:
-    """JavaScript handing one msgpack-encoded command to the viewer (as meshcat's server writes it)."""
-    import umsgpack
-
-    blob = base64.b64encode(umsgpack.packb(command)).decode()
-    return (
-        f'fetch("data:application/octet-binary;base64,{blob}").then(r => r.arrayBuffer())'
-        ".then(b => viewer.handle_command_bytearray(new Uint8Array(b)));\n"
-    )
-
-
-def _offline_html(commands: list[dict]) -> str:
-    """The page meshcat's server produces for ``get_scene``, built locally from lowered commands."""
-    import meshcat
-
-    script = (Path(meshcat.__file__).parent / "viewer" / "dist" / "main.min.js").read_text(encoding="utf-8")
-    calls = "".join(_js_command(c) for c in commands)
-    return (
-        "<!DOCTYPE html>\n<html>\n<head><meta charset=utf-8><title>MeshCat</title>\n"
-        "<style>body {margin: 0;} #meshcat-pane {width: 100vw; height: 100vh; overflow: hidden;}</style></head>\n"
-        '<body>\n<div id="meshcat-pane"></div>\n'
-        f"<script>\n{script}\n</script>\n"
-        f'<script>\nvar viewer = new MeshCat.Viewer(document.getElementById("meshcat-pane"));\n{calls}</script>\n'
-        "</body>\n</html>\n"
-    )
 
 
 def try_show(scene_or_model, trajectory: Trajectory | None = None, **show_kwargs):
