@@ -6,13 +6,15 @@ its id (``course_lib/envs/swing.py``), a lesson module with its ``Lesson`` recor
 (``course_lib/lessons/swing.py``, which declares only its own names, bar and env), a config block
 for its algorithm (``td3_block.yaml``, added to ``course_lib/configs/td3.yaml``) and its notebook.
 The test lays them into a copy of the repository and runs, there, in fresh processes: the CLI's
-``list``, a short ``train``, ``simulate`` (with the reward-terms figure) and ``evaluate``; the env
-contract tests; and the benchmark's environment table. The README's list of what a fifth lesson
-touches is this fixture's list of files.
+``list``, a short ``train``, ``simulate`` (with the reward-terms figure) and ``evaluate``; a
+recorded episode with its ``qpos`` and its 3-D view, written as a static HTML page (the record's
+default recorder and trajectory); the env contract tests; and the benchmark's environment table.
+The README's list of what a fifth lesson touches is this fixture's list of files.
 """
 
 from __future__ import annotations
 
+import json
 import os
 import pathlib
 import shutil
@@ -72,6 +74,55 @@ def test_the_command_line_lists_trains_simulates_and_evaluates_it(repo):
     evaluated = _run(repo, "-m", "course_lib", "evaluate", "swing", "--agent", str(agent))
     assert evaluated.returncode in (0, 1), evaluated.stderr[-2000:]  # 1: the short-trained agent fails the bar
     assert "bar: mean greedy return >= -50 over 3 random pushes" in evaluated.stdout
+
+
+#: Run in the copy: one episode of the swing lesson recorded for the 3-D view by its record's
+#: defaults, its trajectory and the view written to ``sys.argv[1]``; prints what the test checks.
+RECORD_AND_VIEW = """
+import json, sys
+import numpy as np
+from course_lib import LESSONS
+from course_lib.lessons import generic
+
+class Brake:  # a damping torque: no trained agent needed
+    def predict(self, obs, deterministic=True):
+        return np.clip(-0.5 * obs[2:3], -1.0, 1.0).astype(np.float32), None
+
+lesson = LESSONS["swing"]
+env = lesson.make_env()
+model = env.unwrapped.model
+run, trajectory = lesson.recording(Brake(), env, seed=0)
+shown = lesson.show_3d(model, trajectory, html_path=sys.argv[1])
+print(json.dumps({
+    "defaults": [lesson.simulate.function is generic.record_episode, lesson.trajectory_of.function is generic.trajectory_of],
+    "nq": model.nq,
+    "steps": run["steps"],
+    "qpos": list(run["qpos"].shape),
+    "trajectory_qpos": list(trajectory.qpos.shape),
+    "same_qpos": bool(np.array_equal(trajectory.qpos, run["qpos"])),
+    "same_times": bool(np.array_equal(trajectory.times, run["t"])),
+    "angle_error": float(np.max(np.abs(np.cos(run["qpos"][:, 0]) - run["cos_angle"]))),
+    "moves": float(np.ptp(run["qpos"][:, 0])),
+    "series": sorted(trajectory.series),
+    "shown": shown is not None and "<iframe srcdoc=" in shown.data,
+}))
+"""
+
+
+def test_its_episode_is_recorded_with_qpos_and_viewed_in_3d(repo, tmp_path):
+    page = tmp_path / "swing.html"
+    done = _run(repo, "-c", RECORD_AND_VIEW, str(page))
+    assert done.returncode == 0, done.stderr[-3000:]
+    out = json.loads(done.stdout.strip().splitlines()[-1])
+    assert out["defaults"] == [True, True]  # the lesson declares neither: the course's recorder and trajectory
+    steps = out["steps"]
+    assert steps == 100 and out["nq"] == 1  # the fixture env's time limit, one hinge
+    assert out["qpos"] == out["trajectory_qpos"] == [steps + 1, 1] and out["same_qpos"] and out["same_times"]
+    assert out["angle_error"] < 1e-6 and out["moves"] > 0.01  # the states' qpos: the rod's angle, swinging
+    series = {"obs/cos_angle", "obs/sin_angle", "obs/angular_velocity", "action/torque"}
+    assert out["series"] == sorted(series | {"reward/still", "reward/control", "reward/total"})
+    html = page.read_text(encoding="utf-8")
+    assert out["shown"] and page.stat().st_size > 100_000 and "<html" in html and "MeshCat.Viewer" in html
 
 
 def test_the_env_contract_tests_take_it(repo):

@@ -6,8 +6,7 @@ import gymnasium as gym
 import numpy as np
 
 from ..envs.kinova_ball_balance import BallParameters, KinovaBallBalanceEnv
-from ..episodes import run_episode
-from .common import episode_series, lesson_helpers
+from . import generic
 from .recipe import Stage
 from .record import Bar, Lesson, entry_point_of
 
@@ -65,30 +64,26 @@ def make_env(**kwargs) -> gym.Env:
     return gym.make(BALL_BALANCE.env_id, **kwargs)
 
 
+#: The ball runs' own series from ``info``: ``{key: info key}`` once per state, and the reward's
+#: magnitudes once per step.
+_STATE_INFO = {"ball_xy": "ball_position", "plate_angles": "plate_angles"}
+_STEP_INFO = {magnitude: magnitude for magnitude in REWARD_MAGNITUDES}
+
+
 def simulate(
     agent, env: gym.Env | None = None, seed: int | None = 0, ball_position=None, record_qpos: bool = False, joint_angles=None
 ) -> dict:
-    """One greedy episode. Returns arrays over steps: ``t``, ``obs``, ``action``, ``reward``,
-    each of :data:`REWARD_TERMS` (signed: they sum to ``reward``, step by step) and of
-    :data:`REWARD_MAGNITUDES` (the formula's ``R_ball``, ``R_plate``, ``R_control``, all >= 0),
-    ``ball_xy`` (ball position on the plate, m), ``plate_angles``; plus ``return``, ``steps``,
-    ``fell`` (the ball left the plate) and, if asked, ``qpos``. Rows of ``t``, ``obs``,
-    ``ball_xy``, ``plate_angles`` and ``qpos`` are states (the reset's first), the others steps.
-    ``ball_position`` and ``joint_angles`` (joints 6 and 7, rad) replace the reset's draws."""
-    env = env or make_env()
+    """One greedy episode: :func:`~course_lib.lessons.generic.record_episode` of
+    :data:`BALL_BALANCE` (``t``, ``obs``, ``action`` and their columns by name, ``reward``, each
+    of :data:`REWARD_TERMS`, signed: they sum to ``reward``, step by step; ``return``, ``steps``,
+    ``fell``: the ball left the plate; with ``record_qpos``, ``qpos``), with each of
+    :data:`REWARD_MAGNITUDES` (the formula's ``R_ball``, ``R_plate``, ``R_control``, all >= 0)
+    per step, and ``ball_xy`` (ball position on the plate, m) and ``plate_angles`` (rad) per
+    state. On ``env``, or on a new env of the nominal ball, closed after. ``ball_position`` and
+    ``joint_angles`` (joints 6 and 7, rad) replace the reset's draws."""
     options = {k: v for k, v in (("ball_position", ball_position), ("joint_angles", joint_angles)) if v is not None} or None
-    u = env.unwrapped
-    qpos = []
-    on_step = (lambda step, obs, info: qpos.append(u.data.qpos.copy())) if record_qpos else None
-    act = lambda obs: agent.predict(obs, deterministic=True)[0]  # noqa: E731
-    ep = run_episode(act, env, seed=seed, options=options, on_step=on_step, record=("obs", "action", "reward", "info"))
-    infos, terminated = ep.infos, ep.terminated
-    rec = {"t": [i["time"] for i in infos], "obs": ep.observations, "action": ep.actions, "reward": ep.rewards}
-    rec.update({term: [i[term] for i in infos[1:]] for term in (*REWARD_TERMS, *REWARD_MAGNITUDES)})
-    rec.update(ball_xy=[i["ball_position"] for i in infos], plate_angles=[i["plate_angles"] for i in infos], qpos=qpos)
-    out = {k: np.asarray(v) for k, v in rec.items() if v or k != "qpos"}
-    out.update({"return": float(np.sum(rec["reward"])), "steps": len(rec["reward"]), "fell": bool(terminated)})
-    return out
+    kwargs = {"options": options, "record_qpos": record_qpos, "state_info": _STATE_INFO, "step_info": _STEP_INFO}
+    return generic.record_episode(BALL_BALANCE, agent, env, seed, **kwargs)
 
 
 def evaluate(agent, episodes: int | None = None, seed: int = 0, stop_early: bool = False) -> dict:
@@ -240,34 +235,17 @@ def trajectory_of(run: dict, model):
     ``obs/<name>`` for each of the 22 observations (:data:`OBSERVATION_NAMES`),
     ``action/tau6``, ``action/tau7`` (normalised), ``reward/<term>`` for each of
     :data:`REWARD_TERMS` (``reward/ball_reward``, ``reward/plate_penalty``,
-    ``reward/control_penalty``, signed: they sum to ``reward/total``), ``reward/total``,
-    ``plate/roll``, ``plate/pitch``, ``plate/yaw`` (rad), ``ball/x``, ``ball/y`` (m, on the
-    plate). What step ``k`` did (its action, its reward) is stored on row ``k + 1``, with the
-    state it led to; row 0 holds NaN there. Path ``ball``: the ball's centre in the world frame,
-    one point per row.
+    ``reward/control_penalty``, signed: they sum to ``reward/total``), ``reward/total``
+    (:func:`~course_lib.lessons.generic.trajectory_of`), and the lesson's own ``plate/roll``,
+    ``plate/pitch``, ``plate/yaw`` (rad), ``ball/x``, ``ball/y`` (m, on the plate). What step
+    ``k`` did (its action, its reward) is stored on row ``k + 1``, with the state it led to; row
+    0 holds NaN there. Path ``ball``: the ball's centre in the world frame, one point per row.
     """
-    from ..viz.recording import Trajectory
-
-    series = episode_series(run, OBSERVATION_NAMES, ACTION_NAMES, REWARD_TERMS)
     angles = np.asarray(run["plate_angles"], dtype=float)
-    series.update({f"plate/{name}": angles[:, i] for i, name in enumerate(("roll", "pitch", "yaw"))})
+    series = {f"plate/{name}": angles[:, i] for i, name in enumerate(("roll", "pitch", "yaw"))}
     xy = np.asarray(run["ball_xy"], dtype=float)
     series.update({"ball/x": xy[:, 0], "ball/y": xy[:, 1]})
-    trajectory = Trajectory(times=run["t"], qpos=run["qpos"], series=series)
-    trajectory.add_body_path(model, "ball")
-    return trajectory
-
-
-def record_episode(agent, env: gym.Env | None = None, seed: int | None = 0, ball_position=None):
-    """One greedy episode, as :func:`simulate` records it and as a Trajectory for the viewers.
-
-    Returns ``(run, trajectory)``: the :func:`simulate` dict (with ``qpos``) and
-    :func:`trajectory_of` it, ready for ``MeshcatScene(env.unwrapped.model).replay(trajectory)``
-    and ``log_episode(env.unwrapped.model, trajectory, path)``.
-    """
-    env = env or make_env()
-    run = simulate(agent, env=env, seed=seed, ball_position=ball_position, record_qpos=True)
-    return run, trajectory_of(run, env.unwrapped.model)
+    return generic.trajectory_of(BALL_BALANCE, run, model, series=series, paths=("ball",))
 
 
 def plate_closeup(
@@ -423,8 +401,6 @@ def plot_run(run: dict):
     return plot_ball_path(run, KinovaBallBalanceEnv.PLATE_HALF_SIZE)
 
 
-show_3d, _, _ = lesson_helpers(lambda: BALL_BALANCE, make_env)
-
 #: Lesson 1's 3-D view (the plate and the arm, from above) and recording plots, for both its agents.
 _BALL_VIEW = {"target_body": "plate", "distance": 1.1, "direction": (0.6, -1.0, 0.8)}
 _BALL_PLOTS = {"ball on the plate (m)": ["obs/ball_x", "obs/ball_y"], "torques (normalised)": ["action/tau6", "action/tau7"]}
@@ -435,6 +411,7 @@ _BALL_LESSON = {
     "algorithm": "sac",
     "notebook": "01_ball_balance_sac.ipynb",
     "simulate": simulate,
+    "trajectory_of": trajectory_of,
     "plot_run": plot_run,
     "observation_names": OBSERVATION_NAMES,
     "action_names": ACTION_NAMES,
@@ -499,3 +476,8 @@ BALL_BALANCE_ROBUST = Lesson(
     **_BALL_LESSON,
 )
 LESSON_RECORDS = (BALL_BALANCE, BALL_BALANCE_ROBUST)
+#: One greedy episode of the nominal ball and its viewer trajectory, ``(run, trajectory)``
+#: (keywords: :func:`simulate`'s, e.g. ``ball_position``), and its 3-D replay framed on the
+#: plate: :meth:`~course_lib.lessons.Lesson.recording` and :meth:`~course_lib.lessons.Lesson.show_3d`
+#: of :data:`BALL_BALANCE`.
+record_episode, show_3d = BALL_BALANCE.recording, BALL_BALANCE.show_3d

@@ -10,7 +10,7 @@ import gymnasium as gym
 import numpy as np
 
 from ..envs.biped import JOINTS, BipedWalkEnv, leg_angles, stand_pd_action
-from .common import course_reward_stage, legged_trajectory, walking_bar, walking_lesson, walking_record_fields
+from .common import course_reward_stage, walking_bar, walking_lesson, walking_record_fields
 from .recipe import Stage
 from .record import Lesson
 
@@ -81,9 +81,10 @@ def make_env(**kwargs) -> gym.Env:
     return gym.make(BIPED.env_id, **kwargs)
 
 
-#: ``simulate``, ``evaluate`` (the bar of :data:`BIPED`), ``show_3d``, ``push_test`` and
-#: ``reward_comparison``: see :func:`~course_lib.lessons.common.walking_lesson`.
-simulate, evaluate, show_3d, push_test, reward_comparison = walking_lesson(lambda: BIPED, make_env, BipedWalkEnv)
+#: ``simulate``, ``evaluate`` (the bar of :data:`BIPED`), ``trajectory_of``, ``push_test`` and
+#: ``reward_comparison``: see :func:`~course_lib.lessons.common.walking_lesson`; ``record_episode``
+#: and ``show_3d`` (the record's ``recording`` and ``show_3d``) follow the record.
+simulate, evaluate, trajectory_of, push_test, reward_comparison = walking_lesson(lambda: BIPED, make_env, BipedWalkEnv)
 
 
 class StandingController:
@@ -112,35 +113,6 @@ class StandingController:
         if not np.any(obs[_PREVIOUS_ACTION]):  # a reset: the robot rests in this episode's pose
             self.stand_angles = self.joint_angles.copy()
         return stand_pd_action(self, kp=self.kp, kd=self.kd), None
-
-
-# ----------------------------------------------------------------------------------------------
-# Recordings for the 3-D viewers
-# ----------------------------------------------------------------------------------------------
-
-
-def trajectory_of(run: dict, model):
-    """A :class:`~course_lib.viz.recording.Trajectory` of a :func:`simulate` run (with ``record_qpos=True``).
-
-    Row 0 is the state after the reset, row ``k + 1`` the state after step ``k``. Series:
-    ``obs/<name>`` for each of the 29 observations (:data:`OBSERVATION_NAMES`),
-    ``action/<joint>`` for the 6 normalised torques, ``reward/<term>`` for each of
-    :data:`REWARD_TERMS` and ``reward/total``, ``torso/roll``, ``torso/pitch``, ``torso/yaw``
-    (rad) and ``torso/x``, ``torso/y``, ``torso/z`` (m). What step ``k`` did is stored on row
-    ``k + 1``; row 0 holds NaN there. Path ``torso``: the torso's centre, one point per row.
-    """
-    return legged_trajectory(run, model, OBSERVATION_NAMES, ACTION_NAMES, REWARD_TERMS)
-
-
-def record_episode(agent, env: gym.Env | None = None, seed: int | None = 0):
-    """One greedy episode, as :func:`simulate` records it and as a Trajectory for the viewers.
-
-    Returns ``(run, trajectory)``, ready for ``show_3d(env.unwrapped.model, trajectory)`` and
-    ``log_episode(env.unwrapped.model, trajectory, path)``.
-    """
-    env = env or make_env()
-    run = simulate(agent, env=env, seed=seed, record_qpos=True)
-    return run, trajectory_of(run, env.unwrapped.model)
 
 
 # ----------------------------------------------------------------------------------------------
@@ -313,7 +285,7 @@ BIPED = Lesson(
         travel=1.5,  # m forward in 10 s, in every full episode: the reward must come from walking
     ),
     plot_run=plot_run,
-    **walking_record_fields(BipedWalkEnv, simulate, evaluate, OBSERVATION_NAMES, side_angle="yaw"),
+    **walking_record_fields(BipedWalkEnv, simulate, evaluate, trajectory_of, OBSERVATION_NAMES, side_angle="yaw"),
     training_minutes=(85, 210),
     training_kind="es",
     baseline=baseline,
@@ -333,3 +305,7 @@ BIPED = Lesson(
     ),
 )
 LESSON_RECORDS = (BIPED,)
+#: One greedy episode and its viewer trajectory, ``(run, trajectory)``, and its 3-D replay
+#: framed as the record says: :meth:`~course_lib.lessons.Lesson.recording` and
+#: :meth:`~course_lib.lessons.Lesson.show_3d` of :data:`BIPED`.
+record_episode, show_3d = BIPED.recording, BIPED.show_3d

@@ -1,124 +1,29 @@
-"""What the lessons share: random streams, greedy legged-robot episodes, viewer series, 3-D replay."""
+"""What the lessons share: random streams, the 3-D replay, and the walking lessons' bar, views,
+push test and reward comparison on :func:`~course_lib.lessons.generic.record_episode`'s episodes."""
 
 from __future__ import annotations
 
 import numpy as np
 
 from ..envs.legged import LeggedRobotEnv
-from ..episodes import run_episode
+from .generic import record_episode, trajectory_of
 from .record import WALKING_BAR, Bar, entry_point_of
 
 __all__ = [
-    "after_step",
-    "episode_series",
     "BAR_ACTION_NOISE",
     "ORIGINAL_REWARD_KWARGS",
+    "comparison_table",
     "evaluate_walking",
+    "fix_random_streams",
+    "push_test",
+    "restore_random_streams",
+    "reward_comparison",
+    "show_3d",
     "walking_bar",
     "walking_lesson",
     "walking_record_fields",
     "walking_report",
-    "fix_random_streams",
-    "legged_trajectory",
-    "lesson_helpers",
-    "comparison_table",
-    "push_test",
-    "reward_comparison",
-    "restore_random_streams",
-    "show_3d",
-    "simulate_legged",
 ]
-
-
-def after_step(values) -> np.ndarray:
-    """Per-step values (one row per step) as per-state rows: NaN first, step ``k`` on row ``k + 1``."""
-    values = np.asarray(values, dtype=float)
-    return np.concatenate([np.full((1, *values.shape[1:]), np.nan), values])
-
-
-def episode_series(run: dict, observation_names, action_names, reward_terms) -> dict[str, np.ndarray]:
-    """``obs/<name>``, ``action/<name>``, ``reward/<term>`` and ``reward/total`` series of a run,
-    one row per state (what step ``k`` did sits on row ``k + 1``; row 0 holds NaN there)."""
-    if "qpos" not in run:
-        raise ValueError("the run has no qpos: record it with simulate(..., record_qpos=True) or use record_episode().")
-    obs = np.asarray(run["obs"], dtype=float)
-    if obs.ndim != 2 or obs.shape[1] != len(observation_names):
-        raise ValueError(f"expected {len(observation_names)} observations per step, got shape {obs.shape}.")
-    series = {f"obs/{name}": obs[:, i] for i, name in enumerate(observation_names)}
-    actions = after_step(np.asarray(run["action"], dtype=float).reshape(-1, len(action_names)))
-    series.update({f"action/{name}": actions[:, i] for i, name in enumerate(action_names)})
-    series.update({f"reward/{term}": after_step(run[term]) for term in reward_terms})
-    series["reward/total"] = after_step(run["reward"])
-    return series
-
-
-def simulate_legged(
-    agent, env, seed, record_qpos: bool, reward_terms, action_dim: int, original_terms=None, action_noise: float = 0.0
-) -> dict:
-    """One greedy episode of a legged robot.
-
-    Returns arrays over steps: ``t``, ``obs``, ``action``, ``reward``, each of ``reward_terms``,
-    ``original_rewards`` (the sum of ``original_terms`` per step), ``torso_position``,
-    ``torso_rpy``; and ``return`` (the env's reward), ``original_return``, ``steps``, ``fell``
-    (terminated early), ``termination_reason``, ``travel`` (forward distance, m) and, with
-    ``record_qpos``, ``qpos``. Rows of ``t``, ``obs``, ``torso_*`` and ``qpos`` are states (the
-    reset's first); those of ``action``, ``reward`` and the terms are steps.
-
-    ``original_terms``: the reward terms of the original example; their sum over the episode is
-    ``original_return`` (the return the bar counts). ``action_noise``: a relative perturbation of
-    each action, ``a (1 + action_noise * n)`` with ``n`` standard normal (drawn from a generator
-    seeded by ``seed``), kept within the action bounds: it stands in for another CPU's float
-    rounding, so that a gait that holds only by one machine's arithmetic shows up.
-    """
-    u = env.unwrapped
-    rng = np.random.default_rng(None if seed is None else [int(seed), 7]) if action_noise else None
-    low, high = env.action_space.low, env.action_space.high
-
-    def act(obs):
-        action, _ = agent.predict(obs, deterministic=True)
-        if rng is not None:
-            action = np.clip(action * (1.0 + action_noise * rng.standard_normal(action.shape)), low, high).astype(action.dtype)
-        return action
-
-    qpos = []
-    on_step = (lambda step, obs, info: qpos.append(u.data.qpos.copy())) if record_qpos else None
-    ep = run_episode(act, env, seed=seed, on_step=on_step, record=("obs", "action", "reward", "info"))
-    infos = ep.infos
-    rec = {"t": [i["time"] for i in infos], "obs": ep.observations, "torso_position": [i["torso_position"] for i in infos]}
-    rec.update(torso_rpy=[i["torso_orientation_rpy"] for i in infos], action=ep.actions, reward=ep.rewards)
-    rec.update({term: [i[term] for i in infos[1:]] for term in reward_terms})
-    rec["qpos"] = qpos
-    terminated, info = ep.terminated, ep.info
-    out = {k: np.asarray(v, dtype=float) for k, v in rec.items() if k != "qpos" or record_qpos}
-    out["action"] = out["action"].reshape(-1, action_dim)
-    original = original_terms or reward_terms
-    out["original_rewards"] = np.sum([out[t] for t in original], axis=0) if rec["reward"] else np.zeros(0)
-    out.update(
-        {
-            "return": float(np.sum(rec["reward"])),
-            "original_return": float(np.sum(out["original_rewards"])),
-            "steps": len(rec["reward"]),
-            "fell": bool(terminated),
-            "termination_reason": info.get("termination_reason"),
-            "travel": float(out["torso_position"][-1][0] - out["torso_position"][0][0]),
-        }
-    )
-    return out
-
-
-def legged_trajectory(run: dict, model, observation_names, action_names, reward_terms):
-    """A viewer :class:`~course_lib.viz.recording.Trajectory` of a legged run: the shared series
-    plus ``torso/roll|pitch|yaw`` (rad), ``torso/x|y|z`` (m) and the torso's world path."""
-    from ..viz.recording import Trajectory
-
-    series = episode_series(run, observation_names, action_names, reward_terms)
-    rpy = np.asarray(run["torso_rpy"], dtype=float)
-    series.update({f"torso/{name}": rpy[:, i] for i, name in enumerate(("roll", "pitch", "yaw"))})
-    xyz = np.asarray(run["torso_position"], dtype=float)
-    series.update({f"torso/{name}": xyz[:, i] for i, name in enumerate("xyz")})
-    trajectory = Trajectory(times=run["t"], qpos=run["qpos"], series=series)
-    trajectory.add_body_path(model, "torso")
-    return trajectory
 
 
 def fix_random_streams(seed: int = 0) -> dict:
@@ -177,7 +82,8 @@ def show_3d(model, trajectory, html_path=None, live: bool = False, height: int =
     return try_show(scene, height=height, static=not live)
 
 
-#: The relative action noise of the walking bar's second pass (see :func:`simulate_legged`).
+#: The relative action noise of the walking bar's second pass (``action_noise`` of
+#: :func:`~course_lib.lessons.generic.record_episode`).
 BAR_ACTION_NOISE = 1e-6
 #: The legged envs' keywords that set the course's added reward terms to 0, the original's
 #: reward: the envs' own (:attr:`~course_lib.envs.legged.LeggedRobotEnv.ORIGINAL_REWARD_KWARGS`).
@@ -263,6 +169,7 @@ def evaluate_walking(
 
 def push_test(
     agent,
+    simulate,
     make_env,
     forces,
     episodes: int = 3,
@@ -274,7 +181,8 @@ def push_test(
     """Push the walking robot sideways and count how often it keeps walking.
 
     For each force in ``forces`` (N, along +y, the robot's left), ``episodes`` greedy episodes
-    (reset seeds ``seed, seed + 1, ...``): ``duration`` s after ``at`` s the force acts on
+    on ``make_env()``'s env, recorded by ``simulate`` (a lesson's, with the per-state hook
+    ``on_state`` that pushes; reset seeds ``seed, seed + 1, ...``): ``duration`` s after ``at`` s the force acts on
     ``body``'s centre of mass (MuJoCo's ``data.xfrc_applied``), then stops. Returns
     ``{"force_N": [...], "kept_walking": [[bool, ...], ...], "recovery_rate": [...],
     "termination_reasons": [[...], ...], "impulse_N_s": [...]}``; an episode counts as kept
@@ -292,9 +200,8 @@ def push_test(
     body_id = mujoco.mj_name2id(u.model, mujoco.mjtObj.mjOBJ_BODY, body)
     if body_id < 0:
         raise ValueError(f"the model has no body {body!r}.")
-    act = lambda obs: agent.predict(obs, deterministic=True)[0]  # noqa: E731
 
-    def pushing(force):  # run_episode's per-state hook: the force for the coming step, from the time now
+    def pushing(force):  # the per-state hook: the force for the coming step, from the time now
         def push(step, obs, info):
             u.data.xfrc_applied[body_id, 1] = force if at <= u.data.time < at + duration else 0.0
 
@@ -305,10 +212,10 @@ def push_test(
         for force in forces:
             row, why = [], []
             for i in range(episodes):
-                ep = run_episode(act, env, seed=seed + i, on_step=pushing(force))
+                run = simulate(agent, env=env, seed=seed + i, on_state=pushing(force))
                 u.data.xfrc_applied[body_id] = 0.0
-                row.append(not ep.terminated)
-                why.append(ep.info.get("termination_reason"))
+                row.append(not run["fell"])
+                why.append(run["termination_reason"])
             kept.append(row)
             reasons.append(why)
     finally:
@@ -365,34 +272,6 @@ def comparison_table(scores: dict) -> str:
     return "\n".join(rows)
 
 
-def lesson_helpers(lesson, make_env, simulate=None):
-    """The helpers a lesson module binds to its own env: ``(show_3d, push_test, reward_comparison)``.
-
-    ``lesson`` returns the lesson's record (a function, since the module defines the record last).
-
-    * ``show_3d(model, trajectory, html_path=None, live=False, height=420)``: :func:`show_3d`,
-      framed as the lesson's record says (:attr:`~course_lib.lessons.Lesson.view`);
-    * ``push_test(agent, forces, episodes=3, seed=0, at=3.0, duration=0.1)``: :func:`push_test`
-      on the lesson's env (walking lessons);
-    * ``reward_comparison(agents, episodes=10, seed=0, gamma=0.99)``: :func:`reward_comparison`
-      with the lesson's ``simulate`` (walking lessons).
-    """
-
-    def lesson_show_3d(model, trajectory, html_path=None, live: bool = False, height: int = 420):
-        return show_3d(model, trajectory, html_path=html_path, live=live, height=height, camera=lesson().view)
-
-    def lesson_push_test(agent, forces, episodes: int = 3, seed: int = 0, at: float = 3.0, duration: float = 0.1) -> dict:
-        return push_test(agent, make_env, forces, episodes=episodes, seed=seed, at=at, duration=duration)
-
-    def lesson_reward_comparison(agents: dict, episodes: int = 10, seed: int = 0, gamma: float = 0.99) -> dict:
-        return reward_comparison(agents, simulate, make_env, episodes=episodes, seed=seed, gamma=gamma)
-
-    for f, base in ((lesson_show_3d, show_3d), (lesson_push_test, push_test), (lesson_reward_comparison, reward_comparison)):
-        f.__name__ = f.__qualname__ = base.__name__
-        f.__doc__ = f"{base.__doc__.splitlines()[0]} (the lesson's; see course_lib.lessons.common.{base.__name__})"
-    return lesson_show_3d, lesson_push_test, lesson_reward_comparison
-
-
 def course_reward_stage(summary: str, minutes: tuple[float, float]):
     """A walking lesson's last stage: from the stage before's walker, on the course's reward (the
     fall costs), until the agent passes the bar and the bar again on 300 more resets."""
@@ -414,16 +293,18 @@ def walking_bar(max_falls: int, mean_return: float, best_return: float, travel: 
     return Bar(WALKING_BAR, episodes=episodes, thresholds=thresholds)
 
 
-def walking_record_fields(env_class, simulate, evaluate, observation_names, side_angle: str) -> dict:
+def walking_record_fields(env_class, simulate, evaluate, trajectory_of, observation_names, side_angle: str) -> dict:
     """The :class:`~course_lib.lessons.Lesson` keywords the walking lessons share: the env's
-    registration, the lesson's ``simulate`` and ``evaluate``, the names (actions: the env's
-    joints; reward terms: the env's), the original's reward (the env's ``ORIGINAL_REWARD_KWARGS``),
-    and the recording's key plots (height, pitch and ``side_angle``, speed) following the torso."""
+    registration, the lesson's ``simulate``, ``evaluate`` and ``trajectory_of``, the names
+    (actions: the env's joints; reward terms: the env's), the original's reward (the env's
+    ``ORIGINAL_REWARD_KWARGS``), and the recording's key plots (height, pitch and ``side_angle``,
+    speed) following the torso."""
     return {
         "entry_point": entry_point_of(env_class),
         "max_episode_steps": env_class.MAX_STEPS,
         "check": evaluate,
         "simulate": simulate,
+        "trajectory_of": trajectory_of,
         "observation_names": observation_names,
         "action_names": env_class.JOINTS,
         "reward_terms": env_class.REWARD_TERMS,
@@ -437,22 +318,40 @@ def walking_record_fields(env_class, simulate, evaluate, observation_names, side
     }
 
 
+#: The walking runs' torso series, recorded from ``info`` once per state: ``{key: info key}``.
+_TORSO_INFO = {"torso_position": "torso_position", "torso_rpy": "torso_orientation_rpy"}
+
+
 def walking_lesson(lesson, make_env, env_class):
     """A walking lesson's functions, bound to its env and to its record (``lesson()`` returns
-    it; the module defines the record last): ``(simulate, evaluate, show_3d, push_test,
+    it; the module defines the record last): ``(simulate, evaluate, trajectory_of, push_test,
     reward_comparison)``.
 
-    * ``simulate(agent, env=None, seed=0, record_qpos=False, action_noise=0.0)``: one greedy
-      episode, :func:`simulate_legged` with ``env_class``'s reward terms;
+    * ``simulate(agent, env=None, seed=0, record_qpos=False, action_noise=0.0, on_state=None)``:
+      one greedy episode, :func:`~course_lib.lessons.generic.record_episode` of the record (see
+      it for the keys and the options), with ``torso_position`` (m) and ``torso_rpy`` (rad) of
+      every state, ``original_rewards`` (the sum of ``env_class.ORIGINAL_REWARD_TERMS`` per step),
+      ``original_return`` (their sum over the episode: the return the bar counts) and ``travel``
+      (the torso's forward distance from the reset's state to the last, m);
     * ``evaluate(agent, episodes=None, seed=0, action_noise=None, stop_early=False)``:
       :func:`evaluate_walking` over the bar's episodes and action noise unless given;
-    * ``show_3d``, ``push_test``, ``reward_comparison``: see :func:`lesson_helpers`.
+    * ``trajectory_of(run, model)``: :func:`~course_lib.lessons.generic.trajectory_of` of the
+      record with ``torso/roll``, ``torso/pitch``, ``torso/yaw`` (rad), ``torso/x``,
+      ``torso/y``, ``torso/z`` (m) and the path ``torso`` (the torso's centre in the world);
+    * ``push_test(agent, forces, episodes=3, seed=0, at=3.0, duration=0.1)``: :func:`push_test`
+      on the lesson's env;
+    * ``reward_comparison(agents, episodes=10, seed=0, gamma=0.99)``: :func:`reward_comparison`.
     """
-    terms, original, action_dim = env_class.REWARD_TERMS, env_class.ORIGINAL_REWARD_TERMS, len(env_class.JOINTS)
+    original = env_class.ORIGINAL_REWARD_TERMS
 
-    def simulate(agent, env=None, seed: int | None = 0, record_qpos: bool = False, action_noise: float = 0.0) -> dict:
-        env = env or make_env()
-        return simulate_legged(agent, env, seed, record_qpos, terms, action_dim, original, action_noise)
+    def simulate(agent, env=None, seed: int | None = 0, record_qpos: bool = False, action_noise: float = 0.0, on_state=None):
+        kwargs = {"record_qpos": record_qpos, "action_noise": action_noise, "on_state": on_state}
+        run = record_episode(lesson(), agent, env, seed, state_info=_TORSO_INFO, **kwargs)
+        position = run["torso_position"]
+        run["original_rewards"] = np.sum([run[t] for t in original], axis=0) if run["steps"] else np.zeros(0)
+        run["original_return"] = float(np.sum(run["original_rewards"]))
+        run["travel"] = float(position[-1][0] - position[0][0])
+        return run
 
     def evaluate(agent, episodes: int | None = None, seed: int = 0, action_noise: float | None = None, stop_early=False) -> dict:
         bar = lesson().bar
@@ -471,6 +370,25 @@ def walking_lesson(lesson, make_env, env_class):
             stop_early,
         )
 
-    simulate.__doc__ = "One greedy episode (see course_lib.lessons.common.simulate_legged)."
+    def walking_trajectory(run: dict, model):
+        rpy, xyz = np.asarray(run["torso_rpy"], dtype=float), np.asarray(run["torso_position"], dtype=float)
+        series = {f"torso/{name}": rpy[:, i] for i, name in enumerate(("roll", "pitch", "yaw"))}
+        series.update({f"torso/{name}": xyz[:, i] for i, name in enumerate("xyz")})
+        return trajectory_of(lesson(), run, model, series=series, paths=("torso",))
+
+    def lesson_push_test(agent, forces, episodes: int = 3, seed: int = 0, at: float = 3.0, duration: float = 0.1) -> dict:
+        return push_test(agent, simulate, make_env, forces, episodes=episodes, seed=seed, at=at, duration=duration)
+
+    def lesson_reward_comparison(agents: dict, episodes: int = 10, seed: int = 0, gamma: float = 0.99) -> dict:
+        return reward_comparison(agents, simulate, make_env, episodes=episodes, seed=seed, gamma=gamma)
+
+    simulate.__doc__ = "One greedy episode (see course_lib.lessons.common.walking_lesson)."
     evaluate.__doc__ = "The lesson's walking bar (see course_lib.lessons.common.evaluate_walking and the record's bar)."
-    return (simulate, evaluate, *lesson_helpers(lesson, make_env, simulate))
+    walking_trajectory.__name__ = walking_trajectory.__qualname__ = "trajectory_of"
+    walking_trajectory.__doc__ = (
+        "The 3-D viewers' trajectory of a simulate(..., record_qpos=True) run (see course_lib.lessons.common.walking_lesson)."
+    )
+    for f, base in ((lesson_push_test, push_test), (lesson_reward_comparison, reward_comparison)):
+        f.__name__ = f.__qualname__ = base.__name__
+        f.__doc__ = f"{base.__doc__.splitlines()[0]} (the lesson's; see course_lib.lessons.common.{base.__name__})"
+    return simulate, evaluate, walking_trajectory, lesson_push_test, lesson_reward_comparison

@@ -9,7 +9,7 @@ import gymnasium as gym
 import numpy as np
 
 from ..envs.quadruped import JOINTS, LEGS, QuadrupedWalkEnv, stand_pd_action
-from .common import course_reward_stage, legged_trajectory, walking_bar, walking_lesson, walking_record_fields
+from .common import course_reward_stage, walking_bar, walking_lesson, walking_record_fields
 from .recipe import Stage
 from .record import Lesson
 
@@ -68,9 +68,10 @@ def make_env(**kwargs) -> gym.Env:
     return gym.make(QUADRUPED.env_id, **kwargs)
 
 
-#: ``simulate``, ``evaluate`` (the bar of :data:`QUADRUPED`), ``show_3d``, ``push_test`` and
-#: ``reward_comparison``: see :func:`~course_lib.lessons.common.walking_lesson`.
-simulate, evaluate, show_3d, push_test, reward_comparison = walking_lesson(lambda: QUADRUPED, make_env, QuadrupedWalkEnv)
+#: ``simulate``, ``evaluate`` (the bar of :data:`QUADRUPED`), ``trajectory_of``, ``push_test`` and
+#: ``reward_comparison``: see :func:`~course_lib.lessons.common.walking_lesson`; ``record_episode``
+#: and ``show_3d`` (the record's ``recording`` and ``show_3d``) follow the record.
+simulate, evaluate, trajectory_of, push_test, reward_comparison = walking_lesson(lambda: QUADRUPED, make_env, QuadrupedWalkEnv)
 
 
 # ----------------------------------------------------------------------------------------------
@@ -221,34 +222,8 @@ def reward_design_table(scores: dict) -> str:
 
 
 # ----------------------------------------------------------------------------------------------
-# Recordings for the 3-D viewers, and the reward's breakdown
+# The reward's breakdown
 # ----------------------------------------------------------------------------------------------
-
-
-def trajectory_of(run: dict, model):
-    """A :class:`~course_lib.viz.recording.Trajectory` of a :func:`simulate` run (with ``record_qpos=True``).
-
-    Row 0 is the state after the reset, row ``k + 1`` the state after step ``k``. Series:
-    ``obs/<name>`` for each of the 44 observations (:data:`OBSERVATION_NAMES`),
-    ``action/<joint>`` for the 8 normalised torques (:data:`ACTION_NAMES`), ``reward/<term>`` for
-    each of :data:`REWARD_TERMS` and ``reward/total``, ``torso/roll``, ``torso/pitch``,
-    ``torso/yaw`` (rad) and ``torso/x``, ``torso/y``, ``torso/z`` (m). What step ``k`` did (its
-    action, its reward) is stored on row ``k + 1``, with the state it led to; row 0 holds NaN
-    there. Path ``torso``: the torso's centre in the world frame, one point per row.
-    """
-    return legged_trajectory(run, model, OBSERVATION_NAMES, ACTION_NAMES, REWARD_TERMS)
-
-
-def record_episode(agent, env: gym.Env | None = None, seed: int | None = 0):
-    """One greedy episode, as :func:`simulate` records it and as a Trajectory for the viewers.
-
-    Returns ``(run, trajectory)``: the :func:`simulate` dict (with ``qpos``) and
-    :func:`trajectory_of` it, ready for ``show_3d(env.unwrapped.model, trajectory)`` and
-    ``log_episode(env.unwrapped.model, trajectory, path)``.
-    """
-    env = env or make_env()
-    run = simulate(agent, env=env, seed=seed, record_qpos=True)
-    return run, trajectory_of(run, env.unwrapped.model)
 
 
 def reward_breakdown(run: dict) -> dict[str, float]:
@@ -336,7 +311,7 @@ QUADRUPED = Lesson(
         travel=2.0,  # m forward in 10 s, in every full episode
     ),
     plot_run=plot_run,
-    **walking_record_fields(QuadrupedWalkEnv, simulate, evaluate, OBSERVATION_NAMES, side_angle="roll"),
+    **walking_record_fields(QuadrupedWalkEnv, simulate, evaluate, trajectory_of, OBSERVATION_NAMES, side_angle="roll"),
     training_minutes=(46, 121),
     stages=(
         Stage(
@@ -352,3 +327,7 @@ QUADRUPED = Lesson(
     ),
 )
 LESSON_RECORDS = (QUADRUPED,)
+#: One greedy episode and its viewer trajectory, ``(run, trajectory)``, and its 3-D replay
+#: framed as the record says: :meth:`~course_lib.lessons.Lesson.recording` and
+#: :meth:`~course_lib.lessons.Lesson.show_3d` of :data:`QUADRUPED`.
+record_episode, show_3d = QUADRUPED.recording, QUADRUPED.show_3d

@@ -4,9 +4,10 @@ Each lesson module (``ball_balance``, ``quadruped``, ...) defines its :class:`Le
 its end and lists them in ``LESSON_RECORDS``; :mod:`course_lib.lessons` collects them. The CLI,
 the README table, the benchmarks, the tests and the notebooks read the record and call through
 it (``lesson.make_env()``, ``lesson.evaluate(agent)``, ``lesson.simulate(agent)``,
-``lesson.plot_run(run)``), so a new lesson needs no list edited anywhere else, and no figure of
-its own: a record without ``plot_run`` draws the reward and its terms
-(:func:`~course_lib.viz.plots.plot_reward_sum`).
+``lesson.plot_run(run)``, ``lesson.recording(agent)`` and ``lesson.show_3d(model, trajectory)``),
+so a new lesson needs no list edited anywhere else, and no figure or view of its own: a record
+without ``plot_run`` draws the reward and its terms (:func:`~course_lib.viz.plots.plot_reward_sum`),
+and one without ``trajectory_of`` replays the recorded ``qpos`` in 3-D.
 """
 
 from __future__ import annotations
@@ -116,8 +117,14 @@ class Lesson:
       with a boolean ``passed``; ``stop_early`` ends it at the first failure, for checks during
       training); call it as :meth:`evaluate`. A record given none is judged on its bar's
       ``mean_return`` (and ``max_falls``) by :func:`~course_lib.lessons.generic.return_check`;
-    * ``simulate(agent, env=None, seed=0) -> dict``: one recorded greedy episode; a record given
-      none records it with :func:`~course_lib.lessons.generic.record_episode`;
+    * ``simulate(agent, env=None, seed=0, ...) -> dict``: one recorded greedy episode (a MuJoCo
+      lesson's also takes ``record_qpos=True``: MuJoCo's ``qpos`` of every state, for the 3-D
+      views); a record given none records it with
+      :func:`~course_lib.lessons.generic.record_episode`, whose options it then takes;
+    * ``trajectory_of(run, model)``: the 3-D viewers' trajectory of such an episode (recorded with
+      ``record_qpos=True``); a record given none builds it with
+      :func:`~course_lib.lessons.generic.trajectory_of`, the states' ``qpos`` and the series of
+      the record's observations, actions and reward terms;
     * ``plot_run(run)``: the figure of such an episode; optional: a record given none (``None``)
       draws ``plot_reward_sum(run, reward_terms)``, the reward and its signed terms over time
       (:class:`RewardSumFigure`), and ``lesson.plot_run(run)`` works for every record;
@@ -136,6 +143,7 @@ class Lesson:
     bar: Bar
     check: Callable | None = None  # None: the mean-return bar (lessons.generic.return_check)
     simulate: Callable | None = None  # None: one recorded greedy episode (lessons.generic.record_episode)
+    trajectory_of: Callable | None = None  # None: the run's qpos and series (lessons.generic.trajectory_of)
     observation_names: tuple[str, ...]
     action_names: tuple[str, ...]
     reward_terms: tuple[str, ...]  # the keys of the reward terms in ``info`` (they sum to the reward)
@@ -178,9 +186,9 @@ class Lesson:
         return train_recipe(self, seed=seed, run_dir=run_dir, **kwargs)
 
     def __post_init__(self):
-        from .generic import LessonDefault, record_episode, return_check
+        from .generic import LessonDefault, record_episode, return_check, trajectory_of
 
-        for name, default in (("check", return_check), ("simulate", record_episode)):
+        for name, default in (("check", return_check), ("simulate", record_episode), ("trajectory_of", trajectory_of)):
             own = getattr(self, name)
             if own is None or isinstance(own, LessonDefault):  # a default, bound to this record (also after replace)
                 object.__setattr__(self, name, LessonDefault(default if own is None else own.function, self))
@@ -209,3 +217,25 @@ class Lesson:
         """The lesson's bar for ``agent`` (a dict with a boolean ``passed``), over the bar's episodes
         unless ``episodes`` is given."""
         return self.check(agent, episodes=self.bar.episodes if episodes is None else episodes, seed=seed, **kwargs)
+
+    def recording(self, agent, env: gym.Env | None = None, seed: int | None = 0, **kwargs) -> tuple:
+        """One greedy episode for the 3-D viewers: ``(run, trajectory)``, the :attr:`simulate` run
+        with its ``qpos`` (``record_qpos=True``; ``kwargs``: the simulate's other options) and
+        :attr:`trajectory_of` it, ready for :meth:`show_3d` and ``log_episode(model, trajectory,
+        path)``. Runs on ``env``, or on :meth:`make_env`'s, closed after."""
+        own = env is None
+        env = self.make_env() if own else env
+        try:
+            run = self.simulate(agent, env=env, seed=seed, record_qpos=True, **kwargs)
+            return run, self.trajectory_of(run, env.unwrapped.model)
+        finally:
+            if own:
+                env.close()
+
+    def show_3d(self, model, trajectory, html_path=None, live: bool = False, height: int = 420):
+        """A 3-D replay of ``trajectory`` on ``model``, framed as :attr:`view` says
+        (:func:`~course_lib.lessons.common.show_3d`: a notebook display object; ``html_path``:
+        also a self-contained HTML file)."""
+        from .common import show_3d
+
+        return show_3d(model, trajectory, html_path=html_path, live=live, height=height, camera=self.view)

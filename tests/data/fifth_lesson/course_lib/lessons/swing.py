@@ -6,7 +6,8 @@ from ..envs.swing import SwingEnv
 from .record import Bar, Lesson, entry_point_of
 
 #: The fifth lesson's record: its own names, bar and env; the course's default episode
-#: recorder, mean-return check, reward-terms figure and one-stage recipe.
+#: recorder, 3-D trajectory (of its ``qpos``), mean-return check, reward-terms figure and
+#: one-stage recipe.
 SWING = Lesson(
     name="swing",
     title="A still rod",
