@@ -203,3 +203,20 @@ def test_show_shipped_training_reports_a_missing_manifest(folder, monkeypatch, c
     assert notebook.show_shipped_training(LESSONS["watertank"], plot=False) is None
     out = capsys.readouterr().out
     assert "is missing" in out and out.count("\n") == 1
+
+
+def test_every_shipped_history_records_how_its_run_stopped():
+    """Each training history shipped beside an agent (``pretrained/**/*.result.json``) reads as
+    the result class of its loop, with the stop state a resumed run reads (``stopped_by``, and the
+    criterion where one was met): no file needs a reader of an earlier format."""
+    from course_lib.training import TrainingResult
+    from course_lib.training.es_rl.result import ESResult
+
+    files = sorted(pretrained_dir().rglob("*.result.json"))
+    assert len(files) >= 8
+    for path in files:
+        data = json.loads(path.read_text())
+        cls = ESResult if "generations" in data else TrainingResult
+        result = cls.load(path)
+        assert result.stopped_by in ("criterion", "condition", "limit", "budget"), path
+        assert bool(result.stop_criterion) == (result.stopped_by in ("criterion", "condition")), path

@@ -257,23 +257,21 @@ def test_checkpoint_of_an_earlier_version_is_refused(tmp_path):
         ESTrainer(tiny_agent(), ENV_ID, tiny_es(), checkpoint_dir=tmp_path).train(resume=True)
 
 
-def test_results_of_earlier_versions_load_with_their_stop_state():
+def test_results_round_trip_with_their_stop_state():
+    """A result keeps how its run stopped through save and load; a field no version writes (an
+    earlier version's ``total_env_steps``, a typo) is refused by name, not read."""
     base = {"window": 2, "wall_time_s": 1.0, "info": {}}
-    cases = {
-        "AverageReward 3 >= 2": ("criterion", "AverageReward"),
-        "EvaluationStatistic 3 >= 2 and the stop condition holds": ("condition", "EvaluationStatistic"),
-        "reached 5 episodes": ("limit", ""),
-        "step budget used (300 steps)": ("budget", ""),
-        "": ("", ""),
-    }
-    for reason, expected in cases.items():
-        r = TrainingResult.from_dict({**base, "stop_reason": reason})
-        assert (r.stopped_by, r.stop_criterion) == expected, reason
-    es = ESResult.from_dict({**base, "stop_reason": "GenerationReward 300 >= 250", "total_env_steps": 7, "generations": []})
-    assert (es.stopped_by, es.stop_criterion, es.total_steps) == ("criterion", "GenerationReward", 7)
-    assert isinstance(es, RunResult) and "total_env_steps" not in es.to_dict()
+    r = TrainingResult.from_dict(
+        {**base, "stop_reason": "AverageReward 3 >= 2", "stopped_by": "criterion", "stop_criterion": "AverageReward"}
+    )
+    assert TrainingResult.from_dict(r.to_dict()) == r
+    assert (r.stopped_by, r.stop_criterion) == ("criterion", "AverageReward")
     with pytest.raises(TypeError, match="unknown fields"):
         TrainingResult.from_dict({**base, "episodez": []})
+    with pytest.raises(TypeError, match=r"unknown fields \['total_env_steps'\]"):
+        ESResult.from_dict({**base, "total_env_steps": 7, "generations": []})
+    with pytest.raises(ValueError, match="stopped_by must be one of"):
+        TrainingResult.from_dict({**base, "stopped_by": "luck"})
 
 
 def test_es_result_plot_lives_in_viz():
@@ -284,7 +282,7 @@ def test_es_result_plot_lives_in_viz():
     r = ESResult(window=2)
     for best in (1.0, 3.0):
         r.add_generation(
-            {"best_fitness": best, "mean_fitness": 0.0, "elite_mean_fitness": 0.5, "rl_actor_fitness": 0.2, "total_env_steps": 10}
+            {"best_fitness": best, "mean_fitness": 0.0, "elite_mean_fitness": 0.5, "rl_actor_fitness": 0.2, "total_steps": 10}
         )
     assert r.total_steps == 10 and r.column("total_steps") == [10, 10]
     fig = r.plot()

@@ -94,27 +94,6 @@ class JsonRecord:
             raise ValueError(f"{path} is not a {cls._KIND} file ({exc}).") from exc
 
 
-def _legacy_stop_state(reason: str) -> tuple[str, str]:
-    """``(stopped_by, stop_criterion)`` of a result written before those fields existed.
-
-    Files of earlier versions only kept the human-readable ``stop_reason``; this is the one place
-    that reads it back, and only for such files.
-    """
-    from .es_rl.options import ES_CRITERIA
-    from .options import CRITERIA
-
-    if not reason:
-        return "", ""
-    if reason.startswith("reached "):
-        return "limit", ""
-    if "step budget" in reason:
-        return "budget", ""
-    criterion = reason.split(" ", 1)[0]
-    if criterion in CRITERIA or criterion in ES_CRITERIA:
-        return ("condition" if reason.endswith(CONDITION_HOLDS) else "criterion"), criterion
-    return "", ""
-
-
 @dataclass
 class RunResult(JsonRecord):
     """What both training loops record (see the module docstring).
@@ -134,13 +113,6 @@ class RunResult(JsonRecord):
     def __post_init__(self):
         if self.stopped_by not in STOP_CAUSES:
             raise ValueError(f"stopped_by must be one of {STOP_CAUSES}, got {self.stopped_by!r}.")
-
-    @classmethod
-    def from_dict(cls, data: dict):
-        if isinstance(data, dict) and "stopped_by" not in data:  # written before the stop state was a field
-            stopped_by, criterion = _legacy_stop_state(data.get("stop_reason", ""))
-            data = {**data, "stopped_by": stopped_by, "stop_criterion": criterion}
-        return super().from_dict(data)
 
     # -------------------------------------------------------------- the stop state
     def criterion_value(self, criterion: str) -> float | None:

@@ -12,9 +12,6 @@ from .options import ES_CRITERIA
 
 __all__ = ["ESResult", "es_criterion_value"]
 
-_OLD_STEPS = "total_env_steps"  # the name of total_steps in files of earlier versions
-
-
 @dataclass
 class ESResult(RunResult):
     """What an ES run leaves behind: one record per generation, and the totals.
@@ -29,9 +26,7 @@ class ESResult(RunResult):
     steps by the end of the generation), ``wall_time_s`` (since the start) and ``fitness``
     (every actor's fitness; the TD3 actor last).
 
-    ``total_steps`` is the environment steps of all generations. ``total_env_steps`` (and the
-    generation key of that name, in :meth:`column` and :meth:`add_generation`) is the name
-    earlier versions used, still read.
+    ``total_steps`` is the environment steps of all generations.
     """
 
     generations: list[dict] = field(default_factory=list)
@@ -42,17 +37,8 @@ class ESResult(RunResult):
     options: dict = field(default_factory=dict)
     _KIND = "evolution-strategy result"
 
-    @classmethod
-    def from_dict(cls, data: dict):
-        if isinstance(data, dict) and (_OLD_STEPS in data or any(_OLD_STEPS in g for g in data.get("generations", ()))):
-            data = dict(data)
-            if _OLD_STEPS in data:
-                data["total_steps"] = data.pop(_OLD_STEPS)
-            data["generations"] = [_renamed(g) for g in data.get("generations", [])]
-        return super().from_dict(data)
-
     def add_generation(self, record: dict) -> dict:
-        record = _renamed(dict(record))
+        record = dict(record)
         record.setdefault("generation", len(self.generations) + 1)
         record.setdefault("generation_reward", record["best_fitness"])
         rewards = [g["generation_reward"] for g in self.generations] + [record["generation_reward"]]
@@ -65,13 +51,7 @@ class ESResult(RunResult):
 
     # ------------------------------------------------------------------ columns
     def column(self, key: str) -> list:
-        key = "total_steps" if key == _OLD_STEPS else key
         return [g[key] for g in self.generations]
-
-    @property
-    def total_env_steps(self) -> int:
-        """The name earlier versions gave :attr:`total_steps`."""
-        return self.total_steps
 
     @property
     def num_generations(self) -> int:
@@ -121,12 +101,6 @@ class ESResult(RunResult):
         from ...viz.plots import plot_es_fitness
 
         return plot_es_fitness(self, ax=ax, title=title)
-
-
-def _renamed(record: dict) -> dict:
-    if _OLD_STEPS in record:
-        record = {("total_steps" if k == _OLD_STEPS else k): v for k, v in record.items()}
-    return record
 
 
 def es_criterion_value(criterion: str, result: ESResult) -> float | None:
