@@ -392,6 +392,36 @@ def test_processes_backend_agrees_exactly():
         np.testing.assert_array_equal(a, b)
 
 
+def test_next_generation_evaluated_during_the_update_changes_nothing(tmp_path):
+    """With worker processes the next generation's actors are sent out before the TD3 update and
+    evaluated during it: a run stopped by a callback while they are out, checkpointed there and
+    resumed, ends as the in-process run does, exactly; the search then holds nothing asked ahead
+    and its generator is where the in-process run's is."""
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    class StopAfterFirst(BaseCallback):
+        def _on_step(self):
+            return self.locals["record"]["generation"] < 1
+
+    straight = ESTrainer(tiny_agent(), ENV_ID, tiny_options(max_generations=3))
+    full = straight.train()
+    opts = tiny_options(max_generations=3, parallel_backend="processes", num_workers=2)
+    first = ESTrainer(tiny_agent(), ENV_ID, opts, checkpoint_dir=tmp_path, callbacks=[StopAfterFirst()])
+    assert first.train().num_generations == 1
+    assert first.search.ahead is None
+    one = ESTrainer(tiny_agent(), ENV_ID, tiny_options(max_generations=1))
+    one.train()
+    assert first.search.rng.bit_generator.state == one.search.rng.bit_generator.state
+    resumed = ESTrainer(tiny_agent(seed=99), ENV_ID, opts, checkpoint_dir=tmp_path)
+    res = resumed.train(resume=True)
+    assert res.num_generations == 3
+    assert res.column("fitness") == full.column("fitness")
+    np.testing.assert_array_equal(res.column("critic_loss"), full.column("critic_loss"))
+    np.testing.assert_array_equal(resumed.rl_actor_parameters, straight.rl_actor_parameters)
+    np.testing.assert_array_equal(actor_params(resumed.agent), actor_params(straight.agent))
+    assert not {"_pending", "_local", "search"} & set(resumed.agent.__dict__)  # nothing left on the agent
+
+
 @pytest.mark.slow
 def test_ray_backend_agrees_exactly():
     """Ray is optional; starting its local runtime takes about 20 s on two busy cores."""

@@ -15,6 +15,7 @@ A TD3 (or DDPG) agent built by :func:`course_lib.agents.build_agent` trains as a
 from __future__ import annotations
 
 import contextlib
+import copy
 import math
 from dataclasses import dataclass
 
@@ -24,7 +25,7 @@ from stable_baselines3 import TD3
 from .cem import DiagonalCEM
 from .options import RETURNED_POLICIES, ESTrainingOptions
 from .problem import actor_vector, episode_seeds, improve_half, initial_variance, store_transitions
-from .workers import make_env_fn, make_evaluator
+from .workers import InProcessEvaluator, make_env_fn, make_evaluator
 
 __all__ = ["ESTD3", "SearchState", "as_es_td3", "step_budget"]
 
@@ -46,6 +47,29 @@ class SearchState:
     generation: int = 0
     best_parameters: np.ndarray | None = None
     best_fitness: float = -math.inf
+    #: The next generation's population when it was asked ahead (:meth:`ask_ahead`), with the
+    #: generator's state from before it was drawn; ``None`` otherwise.
+    ahead: tuple[np.ndarray, dict] | None = None
+
+    def ask(self, n: int) -> np.ndarray:
+        """This generation's ``n`` actors: the ones asked ahead, else drawn now."""
+        if self.ahead is not None:
+            population, self.ahead = self.ahead[0], None
+            return population
+        return self.cem.ask(n, self.rng)
+
+    def ask_ahead(self, n: int) -> np.ndarray:
+        """Draw the next generation's ``n`` actors now (the distribution is final once told; the
+        TD3 update that follows does not touch it), keeping them for :meth:`ask`."""
+        before = copy.deepcopy(self.rng.bit_generator.state)
+        self.ahead = (self.cem.ask(n, self.rng), before)
+        return self.ahead[0]
+
+    def forget_ahead(self) -> None:
+        """Put the generator back to before the actors asked ahead, and drop them."""
+        if self.ahead is not None:
+            self.rng.bit_generator.state = self.ahead[1]
+            self.ahead = None
 
     @classmethod
     def start(cls, agent, options: ESTrainingOptions) -> SearchState:
@@ -78,9 +102,11 @@ class SearchState:
 
     # ------------------------------------------------------------------ checkpoints
     def state_dict(self) -> dict:
+        """Where the search stands after its last generation: actors asked ahead are not kept
+        (the generator's state is the one from before them, so a resumed search draws them again)."""
         return {
             "base_seed": self.base_seed,
-            "rng": self.rng.bit_generator.state,
+            "rng": self.ahead[1] if self.ahead is not None else self.rng.bit_generator.state,
             "cem": self.cem.state_dict(),
             "generation": self.generation,
             "best_parameters": self.best_parameters,
@@ -112,7 +138,7 @@ class SearchState:
 
 
 #: What an ESTD3 adds to a TD3's attributes (none of it goes into ``save``'s zip).
-_ES_ATTRIBUTES = ("es_options", "env_fn", "search")
+_ES_ATTRIBUTES = ("es_options", "env_fn", "search", "_pending", "_local")
 
 
 class ESTD3(TD3):
@@ -144,6 +170,8 @@ class ESTD3(TD3):
         self.es_options = es_options
         self.env_fn = make_env_fn(env_fn) if env_fn is not None else None
         self.search = search
+        self._pending = None  # the next generation's actors and their evaluation, when sent out ahead
+        self._local = None  # (evaluator, this process's evaluator) for the TD3 actor's episodes
 
     def _excluded_save_params(self) -> list[str]:
         return [*super()._excluded_save_params(), *_ES_ATTRIBUTES]
@@ -187,15 +215,25 @@ class ESTD3(TD3):
             n_tasks=opts.population_size + 1,
             address=opts.ray_address,
         )
-        with evaluator:  # closed on leaving; on an error or Ctrl-C its queued work is dropped
-            while self.search.generation < opts.max_generations and self.num_timesteps < total_timesteps:
-                callback.on_rollout_start()
-                record = self.run_generation(evaluator)  # noqa: F841  (callbacks read it from locals)
-                callback.update_locals(locals())
-                go_on = callback.on_step()
-                self.logger.dump(step=self.num_timesteps)
-                if not go_on:
-                    break
+        self._pending = None
+        try:
+            with evaluator:  # closed on leaving; on an error or Ctrl-C its queued work is dropped
+                while self.search.generation < opts.max_generations and self.num_timesteps < total_timesteps:
+                    callback.on_rollout_start()
+                    record = self.run_generation(evaluator)  # noqa: F841  (callbacks read it from locals)
+                    callback.update_locals(locals())
+                    go_on = callback.on_step()
+                    self.logger.dump(step=self.num_timesteps)
+                    if not go_on:
+                        break
+                if self._pending is not None:  # the next generation was sent out, and will not run here
+                    evaluator.close(abort=True)
+        finally:
+            self._pending = None
+            self.search.forget_ahead()  # a later learn() draws those actors again, as a straight run would
+            if getattr(self, "_local", None) is not None:
+                self._local[1].close()
+            self._local = None
         callback.on_training_end()
         return self
 
@@ -204,14 +242,19 @@ class ESTD3(TD3):
         the elite, train the TD3 agent; returns the generation's record (and logs ``es/*``)."""
         search, opts = self.search, self.es_options
         P = opts.population_size
-        population = search.cem.ask(P, search.rng)
-        if opts.population_actor_steps:
-            population = improve_half(self, population, opts.population_actor_steps)
-        candidates = np.vstack([population, actor_vector(self)[None]])
-        seeds = episode_seeds(
-            search.base_seed, search.generation, len(candidates), opts.evaluations_per_individual, opts.common_resets
-        )
-        results = evaluator.evaluate(candidates, seeds)
+        seeds = self._seeds(search.generation)
+        if self._pending is not None:  # asked ahead and sent out while the TD3 agent trained
+            population, sent = self._pending
+            self._pending = None
+        else:
+            population = search.ask(P)
+            if opts.population_actor_steps:
+                population = improve_half(self, population, opts.population_actor_steps)
+            sent = evaluator.submit(population, seeds[:P])
+        rl_actor = actor_vector(self)[None]
+        rl_results = self._local_evaluator(evaluator).evaluate(rl_actor, seeds[P:])  # here, while the workers run
+        results = sent.get() + rl_results
+        candidates = np.vstack([population, rl_actor])
         fitness = np.array([np.mean(r) for r, _ in results], dtype=np.float64)
         steps, episodes = store_transitions(self, results)
         self.num_timesteps += steps
@@ -224,6 +267,11 @@ class ESTD3(TD3):
             search.best_fitness = float(fitness[best])
             search.best_parameters = candidates[best].copy()
 
+        if self._ahead_possible(evaluator) and search.generation + 1 < opts.max_generations:
+            # the next generation's actors do not depend on the TD3 update: the workers evaluate
+            # them while this process trains (the TD3 actor joins them afterwards)
+            ahead = search.ask_ahead(P)
+            self._pending = (ahead, evaluator.submit(ahead, self._seeds(search.generation + 1)[:P]))
         grad_steps, critic_loss, actor_loss = self._train_on_buffer(steps)
         search.generation += 1
         record = {
@@ -245,6 +293,29 @@ class ESTD3(TD3):
             self.logger.record(f"es/{key}", record[key])
         self.logger.record("es/generation", record["generation"])
         return record
+
+    def _seeds(self, generation: int) -> np.ndarray:
+        """The reset seeds of ``generation``: a row per actor, the TD3 actor's last."""
+        opts = self.es_options
+        n = opts.population_size + 1
+        return episode_seeds(self.search.base_seed, generation, n, opts.evaluations_per_individual, opts.common_resets)
+
+    def _ahead_possible(self, evaluator) -> bool:
+        """Can the next generation be evaluated during this one's TD3 update? Where the
+        evaluator has workers of its own, and no sampled actor learns from the critic first
+        (``population_actor_steps``)."""
+        return evaluator.backend != "none" and not self.es_options.population_actor_steps
+
+    def _local_evaluator(self, evaluator):
+        """The evaluator of this process, for the TD3 actor's episodes while the workers evaluate
+        the population (the evaluator itself where it has no workers)."""
+        if evaluator.backend == "none":
+            return evaluator
+        local = getattr(self, "_local", None)
+        if local is None or local[0] is not evaluator:
+            local = (evaluator, InProcessEvaluator(self.env_fn, self.actor, self.es_options.max_steps_per_episode))
+            self._local = local
+        return local[1]
 
     def _train_on_buffer(self, new_steps: int) -> tuple[int, float, float]:
         """TD3's own update (critics, delayed actor, targets) for ``train_epochs`` epochs on the

@@ -1,7 +1,12 @@
 """The evaluators of this machine: the interface every backend shares (an evaluator evaluates
 parameter vectors on their seeds, in the order of the tasks, and is closed, or used with
 ``with``), backend ``"none"`` (:class:`InProcessEvaluator`) and backend ``"processes"``
-(:class:`ProcessEvaluator`, a pool whose workers ignore Ctrl-C, which the driver handles)."""
+(:class:`ProcessEvaluator`, a pool whose workers ignore Ctrl-C, which the driver handles).
+
+``submit(param_vectors, seeds)`` hands the same work over and returns at once with a handle
+whose ``get()`` gives what ``evaluate`` would have: the process pool starts on it while the
+caller goes on (the ES loop trains its TD3 agent meanwhile); an evaluator without workers of
+its own evaluates when ``get()`` is called. The results are the same either way."""
 
 from __future__ import annotations
 
@@ -15,7 +20,17 @@ import numpy as np
 from ...torch_setup import configure_torch
 from .runner import PolicyRunner, Transitions, _actor_bytes, _actor_from_bytes, _OneThread, _serialise_env_fn, actor_copy
 
-__all__ = ["InProcessEvaluator", "ProcessEvaluator"]
+__all__ = ["InProcessEvaluator", "Pending", "ProcessEvaluator"]
+
+
+class Pending:
+    """Work handed to an evaluator: ``get()`` waits for it and returns its results (once)."""
+
+    def __init__(self, get):
+        self._get = get
+
+    def get(self) -> list[tuple[list[float], Transitions]]:
+        return self._get()
 
 
 class _Evaluator:
@@ -23,6 +38,12 @@ class _Evaluator:
 
     def evaluate(self, param_vectors, seeds) -> list[tuple[list[float], Transitions]]:
         raise NotImplementedError
+
+    def submit(self, param_vectors, seeds) -> Pending:
+        """The work of :meth:`evaluate`, handed over; here done when the handle's ``get()`` is
+        called (a backend with workers of its own starts on it at once)."""
+        tasks = self._tasks(param_vectors, seeds)  # checked now, as evaluate would
+        return Pending(lambda: self.evaluate([p for p, _ in tasks], [s for _, s in tasks]))
 
     def close(self, abort: bool = False) -> None:
         """Free the workers; ``abort`` drops work still queued (leaving on an error or Ctrl-C)."""
@@ -157,6 +178,10 @@ class ProcessEvaluator(_Evaluator):
     def evaluate(self, param_vectors, seeds):
         # map keeps the order of the tasks; chunks of one balance uneven episode lengths
         return self._pool.map(_run_task, self._tasks(param_vectors, seeds), chunksize=1)
+
+    def submit(self, param_vectors, seeds) -> Pending:
+        """The work of :meth:`evaluate`, queued on the pool at once; ``get()`` waits for it."""
+        return Pending(self._pool.map_async(_run_task, self._tasks(param_vectors, seeds), chunksize=1).get)
 
     def close(self, abort: bool = False):
         if self._pool is not None:
