@@ -346,7 +346,8 @@ def test_ctrl_c_during_training_says_how_to_resume(tmp_path):
 
     run_dir = tmp_path / "run"
     env = {k: v for k, v in os.environ.items() if k != "COURSE_SHORT"}  # a full-length run, interrupted
-    argv = ["train", "watertank", "--seed", "0", "--max-episodes", "100000", "--run-dir", str(run_dir), "--no-progress"]
+    # the ball's SAC: hundreds of episodes before its stop value (the water tank's may stop within 10)
+    argv = ["train", "ball_balance", "--seed", "0", "--max-episodes", "100000", "--run-dir", str(run_dir), "--no-progress"]
     process = subprocess.Popen(
         [sys.executable, "-m", "course_lib", *argv], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env
     )
@@ -367,7 +368,7 @@ def test_ctrl_c_during_training_says_how_to_resume(tmp_path):
     lines = err.strip().splitlines()
     assert len(lines) == 1, err
     assert lines[0] == (
-        f"interrupted; the last checkpoint is in {run_dir}: continue with `python -m course_lib train watertank --seed 0 "
+        f"interrupted; the last checkpoint is in {run_dir}: continue with `python -m course_lib train ball_balance --seed 0 "
         f"--max-episodes 100000 --run-dir {run_dir} --no-progress --resume`"
     )
 

@@ -115,9 +115,8 @@ class SearchState:
 
     @classmethod
     def from_state_dict(cls, state: dict, agent, options: ESTrainingOptions) -> SearchState:
-        """The search saved by :meth:`state_dict` (or, in checkpoints of earlier versions, the
-        same entries with the distribution's ``mean``, ``variance`` and ``damping`` at the top)."""
-        cem_state = state["cem"] if "cem" in state else {k: state[k] for k in ("mean", "variance", "damping")}
+        """The search saved by :meth:`state_dict`."""
+        cem_state = state["cem"]
         mean = np.asarray(cem_state["mean"], dtype=np.float64)
         cem = DiagonalCEM(
             mean,
