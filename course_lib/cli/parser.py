@@ -63,15 +63,18 @@ def build_parser() -> argparse.ArgumentParser:
             "updates 1.7-3x slower); default: $COURSE_PORTABLE_FLOATS",
         )
 
+    def run_folder(p, default: str):
+        p.add_argument("--resume", action="store_true", help="continue from the last checkpoint in the run directory")
+        p.add_argument(
+            "--overwrite",
+            action="store_true",
+            help="start afresh in a run directory that holds a run, deleting that run (without it, such a directory is refused)",
+        )
+        p.add_argument("--run-dir", help=f"checkpoint directory (default {default})")
+
     p = sub.add_parser("train", help="train a lesson's agent (checkpoints under runs/)")
     common(p)
-    p.add_argument("--resume", action="store_true", help="continue from the last checkpoint in the run directory")
-    p.add_argument(
-        "--overwrite",
-        action="store_true",
-        help="start afresh in a run directory that holds a run, deleting that run (without it, such a directory is refused)",
-    )
-    p.add_argument("--run-dir", help="checkpoint directory (default runs/<pretrained>_seed<seed>)")
+    run_folder(p, "runs/<pretrained>_seed<seed>")
     p.add_argument(
         "--max-episodes", type=_whole_number(1), help="override the config's maximum episodes (generations for ES-TD3)"
     )
@@ -132,13 +135,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("baseline", help="train the plain-TD3 baseline of an ES-TD3 lesson for a step budget")
     common(p)
     p.add_argument("--steps", type=_whole_number(1), required=True, help="environment steps (use the ES run's total_steps)")
-    p.add_argument("--run-dir", help="checkpoint directory (default runs/<lesson>_td3_baseline_seed<seed>)")
-    p.add_argument("--resume", action="store_true", help="continue from the last checkpoint in the run directory")
-    p.add_argument(
-        "--overwrite",
-        action="store_true",
-        help="start afresh in a run directory that holds a run, deleting that run (without it, such a directory is refused)",
-    )
+    run_folder(p, "runs/<lesson>_td3_baseline_seed<seed>")
     p.add_argument("--output", help="where to write the history JSON (default <run-dir>/final.result.json)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar (for logs)")
     p.set_defaults(func=cmd_baseline)
