@@ -40,6 +40,29 @@ def test_seed_network_sizes():
     assert not th.equal(critic.qf0.trunk[1].weight, critic.qf1.trunk[1].weight)
 
 
+def test_glorot_init_draws_the_toolbox_layers():
+    """``networks.init: glorot`` (the water tank's): every linear layer of the actor and both
+    critics has zero biases and weights inside the Glorot bound, spread over it; the targets
+    start equal to them; the same seed draws the same networks; another name is refused."""
+    assert load_config("td3", ENV_ID)["networks"]["init"] == "glorot"
+    agent = small_agent()
+    layers = [m for net in (agent.actor, *agent.critic.q_networks) for m in net.modules() if isinstance(m, th.nn.Linear)]
+    assert len(layers) == 3 + 2 * 4
+    for layer in layers:
+        fan_out, fan_in = layer.weight.shape
+        bound = math.sqrt(6.0 / (fan_in + fan_out))
+        assert th.all(layer.bias == 0)
+        assert layer.weight.abs().max() <= bound and layer.weight.abs().max() > 0.5 * bound
+    for online, target in ((agent.actor, agent.actor_target), (agent.critic, agent.critic_target)):
+        assert all(th.equal(a, b) for a, b in zip(online.state_dict().values(), target.state_dict().values()))
+    again = small_agent()
+    assert all(th.equal(a, b) for a, b in zip(agent.policy.state_dict().values(), again.policy.state_dict().values()))
+    config = load_config("td3", ENV_ID)
+    config["networks"]["init"] = "he"
+    with pytest.raises(ValueError, match="networks.init must be 'torch'"):
+        build_agent("td3", gym.make(ENV_ID), config=config)
+
+
 def test_seed_options():
     agent = small_agent()
     cfg = load_config("td3", ENV_ID)

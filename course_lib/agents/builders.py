@@ -3,7 +3,9 @@
 Each ``course_lib/configs/<algorithm>.yaml`` maps env ids to a block with ``agent`` (SB3
 constructor arguments), ``exploration`` (noise, in action units), ``gradient_threshold``,
 ``networks`` (actor hidden units; critic ``observation`` / ``action`` / ``joint`` paths;
-``observation_divisor``, ``{index: value}``, entries the networks see divided by a constant),
+``observation_divisor``, ``{index: value}``, entries the networks see divided by a constant;
+``init``: ``glorot`` for the original toolbox's initialisation of every linear layer, Glorot-uniform
+weights and zero biases, instead of PyTorch's; ``output_init``, see :func:`initialise_output_layers`),
 ``training`` and ``evaluator`` (see :mod:`course_lib.training.options`). A lesson that trains
 differently on the same env has a block of its own, under the lesson's name (``Lesson.config``).
 """
@@ -138,6 +140,11 @@ def build_agent(
     model = ALGORITHMS[algorithm](
         _POLICIES[algorithm], env, policy_kwargs=policy_kwargs, seed=seed, verbose=verbose, device=device, **agent_kwargs
     )
+    init = nets.get("init", "torch")
+    if init == "glorot":
+        initialise_glorot(model)
+    elif init != "torch":
+        raise ValueError(f"networks.init must be 'torch' (PyTorch's default) or 'glorot' (the toolbox's), got {init!r}.")
     if nets.get("output_init"):
         initialise_output_layers(model, float(nets["output_init"]))
     l2 = config.get("l2_regularization") or {}
@@ -150,6 +157,33 @@ def build_agent(
     return configure_loaded(model, config.get("gradient_threshold", 1.0))
 
 
+def _networks(model) -> list[th.nn.Module]:
+    """The actor and each critic of an SB3 TD3/DDPG/SAC model (not their targets)."""
+    return [model.actor] + list(getattr(model.critic, "q_networks", []) or [])
+
+
+def _sync_targets(model) -> None:
+    for online, target in (("actor", "actor_target"), ("critic", "critic_target")):
+        if getattr(model, target, None) is not None:
+            getattr(model, target).load_state_dict(getattr(model, online).state_dict())
+
+
+def initialise_glorot(model) -> None:
+    """Every linear layer of the actor and of each critic drawn as the original toolbox draws a
+    ``fullyConnectedLayer``: Glorot-uniform weights, ``U(-sqrt(6 / (fan_in + fan_out)), ...)``,
+    and zero biases (PyTorch draws both in ``+/- 1 / sqrt(fan_in)``, which puts the kinks of a
+    narrow action path anywhere in the action range). The target networks are synchronised
+    afterwards. Draws from torch's global generator, in module order."""
+    with th.no_grad():
+        for net in _networks(model):
+            for layer in net.modules():
+                if isinstance(layer, th.nn.Linear):
+                    th.nn.init.xavier_uniform_(layer.weight)
+                    if layer.bias is not None:
+                        th.nn.init.zeros_(layer.bias)
+    _sync_targets(model)
+
+
 def initialise_output_layers(model, half_width: float) -> None:
     """Draw the last linear layer of the actor and of each critic uniformly in ``+/- half_width``
     (the original networks' ``2 * 5e-3 * (rand - 0.5)``, after the DDPG paper): the actor starts
@@ -159,15 +193,12 @@ def initialise_output_layers(model, half_width: float) -> None:
     def last_linear(module):
         return [m for m in module.modules() if isinstance(m, th.nn.Linear)][-1]
 
-    nets = [model.actor] + list(getattr(model.critic, "q_networks", []) or [])
     with th.no_grad():
-        for net in nets:
+        for net in _networks(model):
             layer = last_linear(net)
             layer.weight.uniform_(-half_width, half_width)
             layer.bias.uniform_(-half_width, half_width)
-    for online, target in (("actor", "actor_target"), ("critic", "critic_target")):
-        if getattr(model, target, None) is not None:
-            getattr(model, target).load_state_dict(getattr(model, online).state_dict())
+    _sync_targets(model)
 
 
 #: ``configure_loaded``'s default: the gradient threshold the model was saved with.

@@ -21,6 +21,7 @@ course_lib/WaterTank-v0:
   networks:
     actor: [128, 128]
     critic: {observation: [128], action: [8], joint: [128]}
+    init: glorot                 # Glorot weights, zero biases: the original's layers (an 8-unit action path keeps its kinks at 0)
   training:
     max_episodes: 300
     max_steps_per_episode: 100
