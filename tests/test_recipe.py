@@ -164,13 +164,12 @@ def test_the_command_line_trains_as_lesson_train_does(tmp_path, name):
 
 def test_the_water_tanks_whole_recipe_trains_an_agent_that_meets_its_bar(tmp_path):
     """The water tank's recipe in full (not short mode), as a learner runs it, to the original's
-    stop value: about a minute on one core. Seed 2: on an Intel Xeon seeds 0 and 1 do not reach
-    the stop value within the original's 300 episodes (pretrained/README.md: the water tank's history),
-    seed 2 reaches it at episode 50 with an agent that meets the requirement."""
+    stop value: the shipped agent's command (seed 0, which reached it at episode 10 on an AMD
+    EPYC; seeds 1, 3 and 4 within 60 episodes, seed 2 not within 600: pretrained/README.md)."""
     env = {**os.environ, "COURSE_SHORT": "0", "COURSE_TORCH_THREADS": "1"}
     run_dir = tmp_path / "run"
     done = subprocess.run(
-        [sys.executable, "-m", "course_lib", "train", "watertank", "--seed", "2", "--run-dir", str(run_dir), "--no-progress"],
+        [sys.executable, "-m", "course_lib", "train", "watertank", "--seed", "0", "--run-dir", str(run_dir), "--no-progress"],
         env=env,
         capture_output=True,
         text=True,

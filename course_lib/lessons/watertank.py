@@ -154,7 +154,7 @@ WATERTANK = Lesson(
     observation_names=OBSERVATION_NAMES,
     action_names=("voltage",),
     reward_terms=WaterTankEnv.REWARD_TERMS,  # reward_penalty, the generated reward (<= 0): outside the requirement's band
-    training_minutes=(2, 4),
-    stages=(Stage("td3", "TD3 from scratch on the generated reward, to the config's stop value", minutes=(2, 4)),),
+    training_minutes=(1, 5),
+    stages=(Stage("td3", "TD3 from scratch on the generated reward, to the config's stop value", minutes=(1, 5)),),
 )
 LESSON_RECORDS = (WATERTANK,)
