@@ -13,7 +13,7 @@ import warnings
 from ... import settings
 from ...settings import RAY_ADDRESS_VARIABLE, is_ray_address
 from ...torch_setup import configure_torch
-from .evaluators import _Evaluator, default_num_workers
+from .evaluators import Pending, _Evaluator, default_num_workers
 from .runner import PolicyRunner, _actor_bytes, _actor_from_bytes, _serialise_env_fn, actor_copy
 
 __all__ = ["RayEvaluator", "ray_address", "check_ray_address"]
@@ -185,9 +185,13 @@ class RayEvaluator(_Evaluator):
             raise
 
     def evaluate(self, param_vectors, seeds):
+        return self.submit(param_vectors, seeds).get()
+
+    def submit(self, param_vectors, seeds) -> Pending:
+        """The work of :meth:`evaluate`, sent to the Ray actors at once; ``get()`` waits for it."""
         tasks = self._tasks(param_vectors, seeds)
         futures = [self._workers[i % len(self._workers)].run.remote(p, s) for i, (p, s) in enumerate(tasks)]
-        return self._ray.get(futures)  # in the order of the tasks
+        return Pending(lambda: self._ray.get(futures))  # in the order of the tasks
 
     def close(self, abort: bool = False):
         ray = self._ray
