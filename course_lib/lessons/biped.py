@@ -6,13 +6,12 @@ import dataclasses
 import math
 import pathlib
 
-import gymnasium as gym
 import numpy as np
 
 from ..envs.biped import JOINTS, BipedWalkEnv, leg_angles, stand_pd_action
-from .common import course_reward_stage, walking_bar, walking_lesson, walking_record_fields
+from .common import course_reward_stage, walking_bar
 from .recipe import Stage
-from .record import Lesson
+from .walking import WalkingLesson
 
 __all__ = [
     "plot_run",
@@ -74,17 +73,6 @@ SHORT_ES_OVERRIDES = {
 #: the original TD3 agent's Ornstein-Uhlenbeck noise (standard deviation 0.1 action units, mean
 #: attraction 1), the ``exploration`` block of ``configs/es_td3.yaml``.
 TD3_EXPLORATION = {"type": "ou", "std": 0.1, "mean_attraction": 1.0}
-
-
-def make_env(**kwargs) -> gym.Env:
-    """The lesson's env, ``gym.make(BIPED.env_id, **kwargs)``."""
-    return gym.make(BIPED.env_id, **kwargs)
-
-
-#: ``simulate``, ``evaluate`` (the bar of :data:`BIPED`), ``trajectory_of``, ``push_test`` and
-#: ``reward_comparison``: see :func:`~course_lib.lessons.common.walking_lesson`; ``record_episode``
-#: and ``show_3d`` (the record's ``recording`` and ``show_3d``) follow the record.
-simulate, evaluate, trajectory_of, push_test, reward_comparison = walking_lesson(lambda: BIPED, make_env, BipedWalkEnv)
 
 
 class StandingController:
@@ -271,10 +259,11 @@ def baseline(env_steps: int):
 
 
 #: Lesson 3's record.
-BIPED = Lesson(
+BIPED = WalkingLesson(
     name="biped",
     title="Biped walking with an evolution strategy",
     env_id="course_lib/BipedWalk-v0",
+    env_class=BipedWalkEnv,
     algorithm="es_td3",  # the ES loop over TD3 actors; the agent is an SB3 TD3
     pretrained="biped_es_td3",
     notebook="03_biped_es_td3.ipynb",
@@ -285,7 +274,8 @@ BIPED = Lesson(
         travel=1.5,  # m forward in 10 s, in every full episode: the reward must come from walking
     ),
     plot_run=plot_run,
-    **walking_record_fields(BipedWalkEnv, simulate, evaluate, trajectory_of, OBSERVATION_NAMES, side_angle="yaw"),
+    observation_names=OBSERVATION_NAMES,
+    side_angle="yaw",
     training_minutes=(85, 210),
     training_kind="es",
     baseline=baseline,
@@ -305,7 +295,11 @@ BIPED = Lesson(
     ),
 )
 LESSON_RECORDS = (BIPED,)
-#: One greedy episode and its viewer trajectory, ``(run, trajectory)``, and its 3-D replay
-#: framed as the record says: :meth:`~course_lib.lessons.Lesson.recording` and
-#: :meth:`~course_lib.lessons.Lesson.show_3d` of :data:`BIPED`.
+#: The record's work, bound to :data:`BIPED` (:class:`~course_lib.lessons.walking.WalkingLesson`):
+#: ``make_env`` (the lesson's env), ``simulate`` (one recorded greedy episode), ``evaluate`` (the
+#: record's ``check``: its bar), ``trajectory_of``, ``push_test`` and ``reward_comparison``; and
+#: one greedy episode with its viewer trajectory, ``(run, trajectory)``, and its 3-D replay framed
+#: as the record says: ``record_episode`` and ``show_3d``, the record's ``recording`` and ``show_3d``.
+make_env, simulate, evaluate, trajectory_of = BIPED.make_env, BIPED.simulate, BIPED.check, BIPED.trajectory_of
+push_test, reward_comparison = BIPED.push_test, BIPED.reward_comparison
 record_episode, show_3d = BIPED.recording, BIPED.show_3d

@@ -9,9 +9,9 @@ import gymnasium as gym
 import numpy as np
 
 from ..envs.quadruped import JOINTS, LEGS, QuadrupedWalkEnv, stand_pd_action
-from .common import course_reward_stage, walking_bar, walking_lesson, walking_record_fields
+from .common import course_reward_stage, walking_bar
 from .recipe import Stage
-from .record import Lesson
+from .walking import WalkingLesson
 
 __all__ = [
     "plot_run",
@@ -61,17 +61,6 @@ ORIGINAL_REWARD_TERMS = QuadrupedWalkEnv.ORIGINAL_REWARD_TERMS
 REWARD_TERMS = QuadrupedWalkEnv.REWARD_TERMS  # the original's, then the course's added terms
 _ANGLES = slice(12, 20)  # joint angles in the observation
 _VELOCITIES = slice(20, 28)  # joint velocities in the observation
-
-
-def make_env(**kwargs) -> gym.Env:
-    """The lesson's env, ``gym.make(QUADRUPED.env_id, **kwargs)``."""
-    return gym.make(QUADRUPED.env_id, **kwargs)
-
-
-#: ``simulate``, ``evaluate`` (the bar of :data:`QUADRUPED`), ``trajectory_of``, ``push_test`` and
-#: ``reward_comparison``: see :func:`~course_lib.lessons.common.walking_lesson`; ``record_episode``
-#: and ``show_3d`` (the record's ``recording`` and ``show_3d``) follow the record.
-simulate, evaluate, trajectory_of, push_test, reward_comparison = walking_lesson(lambda: QUADRUPED, make_env, QuadrupedWalkEnv)
 
 
 # ----------------------------------------------------------------------------------------------
@@ -297,10 +286,11 @@ def plot_run(run: dict):
 
 
 #: Lesson 2's record.
-QUADRUPED = Lesson(
+QUADRUPED = WalkingLesson(
     name="quadruped",
     title="Quadruped locomotion",
     env_id="course_lib/QuadrupedWalk-v0",
+    env_class=QuadrupedWalkEnv,
     algorithm="ddpg",
     pretrained="quadruped_ddpg",
     notebook="02_quadruped_ddpg.ipynb",
@@ -311,7 +301,8 @@ QUADRUPED = Lesson(
         travel=2.0,  # m forward in 10 s, in every full episode
     ),
     plot_run=plot_run,
-    **walking_record_fields(QuadrupedWalkEnv, simulate, evaluate, trajectory_of, OBSERVATION_NAMES, side_angle="roll"),
+    observation_names=OBSERVATION_NAMES,
+    side_angle="roll",
     training_minutes=(46, 121),
     stages=(
         Stage(
@@ -327,7 +318,11 @@ QUADRUPED = Lesson(
     ),
 )
 LESSON_RECORDS = (QUADRUPED,)
-#: One greedy episode and its viewer trajectory, ``(run, trajectory)``, and its 3-D replay
-#: framed as the record says: :meth:`~course_lib.lessons.Lesson.recording` and
-#: :meth:`~course_lib.lessons.Lesson.show_3d` of :data:`QUADRUPED`.
+#: The record's work, bound to :data:`QUADRUPED` (:class:`~course_lib.lessons.walking.WalkingLesson`):
+#: ``make_env`` (the lesson's env), ``simulate`` (one recorded greedy episode), ``evaluate`` (the
+#: record's ``check``: its bar), ``trajectory_of``, ``push_test`` and ``reward_comparison``; and
+#: one greedy episode with its viewer trajectory, ``(run, trajectory)``, and its 3-D replay framed
+#: as the record says: ``record_episode`` and ``show_3d``, the record's ``recording`` and ``show_3d``.
+make_env, simulate, evaluate, trajectory_of = QUADRUPED.make_env, QUADRUPED.simulate, QUADRUPED.check, QUADRUPED.trajectory_of
+push_test, reward_comparison = QUADRUPED.push_test, QUADRUPED.reward_comparison
 record_episode, show_3d = QUADRUPED.recording, QUADRUPED.show_3d

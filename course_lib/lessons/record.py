@@ -111,7 +111,8 @@ class _PlotRun:
 class Lesson:
     """One lesson: its env, agent, shipped weights, bar, names and views.
 
-    The functions are the lesson module's own, where it has them:
+    The functions are the lesson module's own, where it has them (a walking lesson's are its
+    record's methods: :class:`~course_lib.lessons.walking.WalkingLesson`):
 
     * ``check(agent, episodes, seed, stop_early=False, **kwargs) -> dict``: the bar (a report
       with a boolean ``passed``; ``stop_early`` ends it at the first failure, for checks during
