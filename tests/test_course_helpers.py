@@ -26,7 +26,8 @@ def test_costs_say_whether_short_mode_is_on_and_how_to_switch(monkeypatch):
     assert f"about {typical} minutes" in off and f"{worst / 60:.1f} hours at worst" in off
     for number, stage in enumerate(lesson.recipe, start=1):  # each training cell, with its measured minutes
         assert f"training cell {number}: {stage.summary} (about {stage.minutes[0]:g} minutes" in off
-    assert "2 minutes" in notebook.costs(LESSONS["watertank"])
+    tank = notebook.costs(LESSONS["watertank"])
+    assert "about 1 minute on 2 CPU cores (5 minutes at worst)" in tank and "1 minutes" not in tank
 
 
 def test_agent_to_use_switches_to_the_shipped_agent_only_in_short_mode(monkeypatch):

@@ -68,7 +68,7 @@ def costs(lesson) -> str:
 def _minutes(m: float) -> str:
     if m >= 90:
         return f"{m / 60:.1f} hours".replace(".0 ", " ")
-    return f"{m:g} minutes"
+    return "1 minute" if m == 1 else f"{m:g} minutes"
 
 
 def run_dir(lesson, seed: int = 0):

@@ -221,7 +221,7 @@ def plot_gait(run: dict, title: str | None = None):
 
 def plot_push_test(result: dict, ax=None, title: str | None = None):
     """The share of episodes that kept walking after a sideways push, against the push's force
-    (a :func:`~course_lib.lessons.common.push_test` result)."""
+    (a :func:`~course_lib.lessons.walking.WalkingLesson.push_test` result)."""
     fig, ax = _axes(ax)
     forces = np.asarray(result["force_N"], dtype=float)
     rate = 100.0 * np.asarray(result["recovery_rate"], dtype=float)

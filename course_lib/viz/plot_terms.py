@@ -230,7 +230,7 @@ def plot_reward_design(scores: dict, axes=None, title: str | None = None):
     the episodes run), one bar per agent per measure, each labelled with its value.
 
     ``scores`` is :func:`~course_lib.lessons.quadruped.reward_design`'s (or
-    :func:`~course_lib.lessons.common.reward_comparison`'s) ``{label: {"original_return",
+    :func:`~course_lib.lessons.walking.WalkingLesson.reward_comparison`'s) ``{label: {"original_return",
     "course_return", "falls", "episodes", ...}}``; ``axes``: a pair of axes to draw on. Each bar's
     gid is ``"<measure>/<label>"`` (measures: :data:`REWARD_DESIGN_MEASURES`). Raises
     ``ValueError`` for no agents, a missing measure or agents scored on different numbers of episodes.
