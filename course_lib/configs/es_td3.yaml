@@ -77,9 +77,11 @@ course_lib/BipedWalk-v0:
     parallel_backend: processes
     num_workers: 2
   warm_start_es:                 # with --init-from (from an agent that already walks): these replace those of `es`
+    max_generations: 60          # the budget (seeds 0, 1, 2 pass at generations 14, 13, 10)
     initial_standard_deviation: 0.01         # a narrow search, near the walking actor
     initial_standard_deviation_bias: 0.01
     damping: 1.0e-4              # the variance floor it starts from (1e-3 by default)
+    common_resets: true          # every actor of a generation on the same resets: ranked by its gait, not its luck
     evaluations_per_individual: 2  # episodes each actor is scored over (its fitness: their mean)
     max_steps_per_episode: 1200  # 30 s episodes for the search (the env's 10 s lengthened; the bar keeps 10 s)
     gradient_steps_per_epoch: 41   # mini-batches an epoch: what one 10 s episode per actor fills

@@ -290,7 +290,9 @@ BIPED = WalkingLesson(
             minutes=(70, 140),
         ),
         course_reward_stage(
-            "the evolution strategy around that walker on the course's reward (the fall costs), until it passes the bar", (15, 70)
+            "the evolution strategy around that walker on the course's reward (the fall costs), until it passes the bar",
+            (25, 70),
+            confirm=500,  # <= 2 falls in 500, with and without the noise: a 1 % faller passes 1 time in 60 (in 300: 1 in 6)
         ),
     ),
 )

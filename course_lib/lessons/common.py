@@ -137,12 +137,13 @@ def comparison_table(scores: dict) -> str:
     return "\n".join(rows)
 
 
-def course_reward_stage(summary: str, minutes: tuple[float, float]):
+def course_reward_stage(summary: str, minutes: tuple[float, float], confirm: int = 300):
     """A walking lesson's last stage: from the stage before's walker, on the course's reward (the
-    fall costs), until the agent passes the bar and the bar again on 300 more resets."""
+    fall costs), until the agent passes the bar and the bar again on ``confirm`` more resets
+    (at most the bar's falls in all of them, with and without the action noise)."""
     from .recipe import Stage
 
-    return Stage("course_reward", summary, warm_start=True, until="bar", confirm=300, minutes=minutes)
+    return Stage("course_reward", summary, warm_start=True, until="bar", confirm=confirm, minutes=minutes)
 
 
 def walking_bar(max_falls: int, mean_return: float, best_return: float, travel: float, episodes: int = 100):
