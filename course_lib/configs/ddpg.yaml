@@ -38,7 +38,7 @@ course_lib/QuadrupedWalk-v0:
     stop_training_value: 300.0
     returned_policy: MeanPolicy  # the distribution's mean
     parallel_backend: processes
-    num_workers: 2
+    num_workers: null             # the cores less one: the training process learns while the workers evaluate
   networks:
     actor: [256, 256]
     critic: {observation: [256], action: [256], joint: [256]}

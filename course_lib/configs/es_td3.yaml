@@ -75,7 +75,7 @@ course_lib/BipedWalk-v0:
     stop_training_value: 250.0
     returned_policy: BestPolicy  # as in the original
     parallel_backend: processes
-    num_workers: 2
+    num_workers: null             # the cores less one: the training process learns while the workers evaluate
   warm_start_es:                 # with --init-from (from an agent that already walks): these replace those of `es`
     max_generations: 60          # the budget (seeds 0, 1, 2 pass at generations 14, 13, 10)
     initial_standard_deviation: 0.01         # a narrow search, near the walking actor

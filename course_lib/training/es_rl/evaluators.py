@@ -196,5 +196,7 @@ class ProcessEvaluator(_Evaluator):
             self._setup_path = None
 
 
-def default_num_workers(n_tasks: int) -> int:
-    return max(1, min(os.cpu_count() or 1, int(n_tasks)))
+def default_num_workers(n_tasks: int, reserve: int = 0) -> int:
+    """Workers for ``n_tasks`` tasks: the CPU count less ``reserve`` (the cores kept for the
+    training process), at least one, at most ``n_tasks``."""
+    return max(1, min((os.cpu_count() or 1) - int(reserve), int(n_tasks)))

@@ -69,7 +69,9 @@ class ESTrainingOptions(CommonOptions):
     parallel_backend : {"none", "processes", "ray"}
         Where the population is evaluated (see :mod:`course_lib.training.es_rl.workers`).
     num_workers : int, optional
-        Worker processes / Ray actors (default: CPU count, at most the number of actors).
+        Worker processes / Ray actors, at most the number of actors (default: the CPU count less
+        the one the training process keeps for the TD3 update, which overlaps the evaluation, and
+        at least one; Ray actors: the CPU count).
     mp_context : {"spawn", "forkserver"}
         Start method of the ``"processes"`` backend.
     ray_address : str, optional

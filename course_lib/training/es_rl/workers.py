@@ -101,7 +101,8 @@ def make_evaluator(
         return RayEvaluator(env_fn, actor, max_steps, num_workers, address=address, n_tasks=n_tasks)
     if backend == "none":
         return InProcessEvaluator(env_fn, actor, max_steps)
-    workers = num_workers or default_num_workers(n_tasks or os.cpu_count() or 1)
+    # one core stays with the training process, which runs the TD3 update while the workers evaluate
+    workers = num_workers or default_num_workers(n_tasks or os.cpu_count() or 1, reserve=1)
     if backend == "processes":
         return ProcessEvaluator(env_fn, actor, max_steps, workers, context)
     raise ValueError(f"Unknown parallel backend {backend!r}; choose one of {BACKENDS}.")
