@@ -55,24 +55,47 @@ def _screenshot(page) -> np.ndarray:
     return np.asarray(Image.open(io.BytesIO(page.screenshot())).convert("RGB"), dtype=int)
 
 
+def _is_mujoco(lesson) -> bool:
+    env = lesson.make_env()
+    try:
+        return hasattr(env.unwrapped, "model")
+    finally:
+        env.close()
+
+
+#: Every lesson whose robot is a MuJoCo model (a lesson added to ``LESSONS`` is taken as it is).
+MUJOCO_LESSONS = [name for name, lesson in LESSONS.items() if _is_mujoco(lesson)]
+
+
+class _MiddleOfTheRange:
+    """Holds every actuator at the middle of its range (a lesson with no agent shipped yet)."""
+
+    def __init__(self, space):
+        self.action = ((space.low + space.high) / 2).astype(space.dtype)
+
+    def predict(self, obs, state=None, episode_start=None, deterministic=True):
+        return self.action, None
+
+
 def _short_episode(name: str):
-    """A few seconds of the lesson's robot under a simple controller, as a viewer trajectory."""
-    from course_lib.lessons import ball_balance, biped, quadruped
+    """A few seconds of the lesson's robot, as a viewer trajectory (``lesson.recording``): the
+    shipped agent where there is one (the quadruped's PD stander, which stays in frame), else every
+    actuator at the middle of its range."""
+    from course_lib.lessons import quadruped
 
     lesson = LESSONS[name]
-    helpers = {"ball_balance": ball_balance, "quadruped": quadruped, "biped": biped}[name]
     env = lesson.make_env()
-    if name == "ball_balance":
+    if name == "quadruped":
+        agent = quadruped.StandingController(env)
+    elif lesson.published:
         agent = course_lib.load_pretrained(lesson.pretrained)
-    elif name == "quadruped":
-        agent = helpers.StandingController(env)
     else:
-        agent = course_lib.load_pretrained(lesson.pretrained)
-    run = helpers.simulate(agent, env=env, seed=0, record_qpos=True)
-    return env.unwrapped.model, helpers.trajectory_of(run, env.unwrapped.model)
+        agent = _MiddleOfTheRange(env.action_space)
+    _, trajectory = lesson.recording(agent, env=env, seed=0)
+    return env.unwrapped.model, trajectory
 
 
-@pytest.mark.parametrize("name", ["ball_balance", "quadruped", "biped"])
+@pytest.mark.parametrize("name", MUJOCO_LESSONS)
 def test_meshcat_html_opens_framed_on_the_robot_at_its_first_frame(browser, tmp_path, name):
     from course_lib.viz.meshcat_viz import MeshcatScene
 

@@ -145,6 +145,18 @@ def test_the_env_contract_tests_take_it(repo):
     assert passed == collected > 10, done.stdout[-500:]  # every contract test the biped takes, on the new env
 
 
+def test_the_browser_check_of_the_3d_view_takes_it(repo):
+    """The browser check of the meshcat view (headless Chromium) runs on the new lesson too: its
+    robot drawn, framed, in the first frame. Skipped, as that test is, without a Chromium."""
+    from test_browser_views import CHROMIUM
+
+    if CHROMIUM is None:
+        pytest.skip("no Chromium on this machine (the browser checks need Debian's chromium, as .ci/run installs)")
+    done = _run(repo, "-m", "pytest", "-q", "-p", "no:cacheprovider", "tests/test_browser_views.py", "-k", "meshcat and swing")
+    assert done.returncode == 0, done.stdout[-3000:]
+    assert done.stdout.strip().splitlines()[-1].startswith("1 passed"), done.stdout[-500:]
+
+
 def test_the_benchmark_measures_its_env(repo):
     report = repo / "bench.md"
     done = _run(repo, "benchmarks/bench.py", "--env-only", "--quick", "--lessons", "swing", "--output", str(report), timeout=600)
