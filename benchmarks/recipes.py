@@ -171,7 +171,9 @@ def main(argv=None) -> int:
     try:
         rev = git("rev-parse", "--short", args.baseline)
     except subprocess.CalledProcessError:
-        raise SystemExit(f"{args.baseline!r} is not a commit of this repository: give a git revision, e.g. --baseline HEAD~3.")
+        raise SystemExit(
+            f"{args.baseline!r} is not a commit of this repository: give a git revision, e.g. --baseline HEAD~3."
+        ) from None
     head = git("rev-parse", "--short", "HEAD") + ("+changes" if git("status", "--porcelain", "--untracked-files=no") else "")
     names = args.lessons or list(BUDGETS)
     budgets = QUICK_BUDGETS if args.quick else BUDGETS

@@ -202,7 +202,11 @@ def load_pretrained(name: str, env=None, directory=None):
 
 
 def publish(name: str, model_path, entry: dict, directory=None) -> dict:
-    """Copy a trained agent into ``pretrained/`` and record it in the manifest."""
+    """Copy a trained agent into ``pretrained/`` and record it in the manifest.
+
+    The new entry replaces the agent's old one whole. Returns it, with ``replaced``: the old
+    entry's records that the new one does not have (those of the agent published before, such as
+    measurements added by hand), for the caller to say so; ``replaced`` is not written."""
     import shutil
 
     directory = pathlib.Path(directory) if directory else pretrained_dir()
@@ -210,6 +214,7 @@ def publish(name: str, model_path, entry: dict, directory=None) -> dict:
     target = directory / f"{name}.zip"
     shutil.copyfile(model_path, target)
     manifest = load_manifest(directory, missing_ok=True)
+    previous = manifest.get(name) or {}
     manifest[name] = {"file": target.name, "sha256": sha256_of(target), **entry}
     (directory / "manifest.json").write_text(json.dumps(manifest, indent=2, sort_keys=True) + "\n")
-    return manifest[name]
+    return {**manifest[name], "replaced": sorted(set(previous) - set(manifest[name]))}

@@ -191,8 +191,36 @@ def test_publishing_into_a_new_folder_makes_its_manifest(folder, tmp_path):
     entry = publish(
         "agent", folder / _entry(folder)["file"], {"algorithm": "td3", "command": "python -m course_lib train watertank"}, new
     )
+    assert entry.pop("replaced") == []
     assert load_manifest(new) == {"agent": entry}
     load_pretrained("agent", directory=new)
+    # a record added to the entry by hand describes that agent: publishing again says it is left out
+    manifest = load_manifest(new)
+    manifest["agent"]["held_out_evaluation"] = {"falls": 0}
+    (new / "manifest.json").write_text(json.dumps(manifest))
+    again = publish(
+        "agent", folder / _entry(folder)["file"], {"algorithm": "td3", "command": "python -m course_lib train watertank"}, new
+    )
+    assert again["replaced"] == ["held_out_evaluation"] and "held_out_evaluation" not in load_manifest(new)["agent"]
+
+
+def test_the_published_command_leaves_out_what_does_not_change_the_agent():
+    from course_lib.cli.publish import _reproducing_argv
+
+    argv = [
+        "train",
+        "biped",
+        "--seed",
+        "0",
+        "--resume",
+        "--run-dir",
+        "/somewhere/run",
+        "--workers",
+        "0",
+        "--run-dir=x",
+        "--publish",
+    ]
+    assert _reproducing_argv(argv) == ["train", "biped", "--seed", "0", "--workers", "0", "--publish"]
 
 
 def test_show_shipped_training_reports_a_missing_manifest(folder, monkeypatch, capsys):

@@ -54,9 +54,11 @@ def test_glorot_init_draws_the_toolbox_layers():
         assert th.all(layer.bias == 0)
         assert layer.weight.abs().max() <= bound and layer.weight.abs().max() > 0.5 * bound
     for online, target in ((agent.actor, agent.actor_target), (agent.critic, agent.critic_target)):
-        assert all(th.equal(a, b) for a, b in zip(online.state_dict().values(), target.state_dict().values()))
+        assert all(th.equal(a, b) for a, b in zip(online.state_dict().values(), target.state_dict().values(), strict=True))
     again = small_agent()
-    assert all(th.equal(a, b) for a, b in zip(agent.policy.state_dict().values(), again.policy.state_dict().values()))
+    assert all(
+        th.equal(a, b) for a, b in zip(agent.policy.state_dict().values(), again.policy.state_dict().values(), strict=True)
+    )
     config = load_config("td3", ENV_ID)
     config["networks"]["init"] = "he"
     with pytest.raises(ValueError, match="networks.init must be 'torch'"):
@@ -100,11 +102,11 @@ def test_clip_each_parameter_equals_the_per_tensor_rule_exactly():
     for scale in (0.001, 0.05, 0.3, 3.0):
         grads = [th.randn(s, generator=gen) * scale * float(th.rand((), generator=gen) * 3) for s in shapes]
         params = [th.nn.Parameter(th.zeros(s)) for s in shapes]
-        for p, g in zip(params, grads):
+        for p, g in zip(params, grads, strict=False):
             p.grad = g.clone()
         params.append(th.nn.Parameter(th.zeros(2)))  # no gradient
         clip_each_parameter(params, 1.0)
-        for p, g in zip(params, grads):
+        for p, g in zip(params, grads, strict=False):
             norm = th.linalg.vector_norm(g)
             expected = g * (1.0 / (norm + 1e-12)) if norm > 1.0 else g
             assert th.equal(p.grad, expected)

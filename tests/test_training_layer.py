@@ -25,7 +25,6 @@ from course_lib.training import (
     ESResult,
     ESTrainer,
     ESTrainingOptions,
-    RunResult,
     TrainingOptions,
     TrainingResult,
     is_short_mode,

@@ -40,8 +40,7 @@ def _publish(lesson, args, outcomes, wall: float, recipe_run: bool) -> None:
             target.with_suffix(".json").write_text(json.dumps(sidecar, indent=1, default=float) + "\n")
             record["file"] = f"{pathlib.Path(outcome.stage.shipped).as_posix()}"
         stages.append(record)
-    # a resumed run continues exactly: the command that reproduces it is the one without --resume
-    command = "python -m course_lib " + " ".join(shlex.quote(a) for a in args.argv if a not in ("--resume", "--overwrite"))
+    command = "python -m course_lib " + " ".join(shlex.quote(a) for a in _reproducing_argv(args.argv))
     init = final.started_from
     entry = publish(
         lesson.pretrained,
@@ -70,6 +69,26 @@ def _publish(lesson, args, outcomes, wall: float, recipe_run: bool) -> None:
     )
     result.save(pretrained_dir() / f"{lesson.pretrained}.result.json")
     print(f"published {entry['file']} (sha256 {entry['sha256'][:12]}...)")
+    if entry.get("replaced"):
+        print(
+            f"the manifest's records of the agent published before ({', '.join(entry['replaced'])}) describe that "
+            "agent and were left out of the new entry; git keeps them"
+        )
+
+
+def _reproducing_argv(argv) -> list[str]:
+    """The command line that reproduces the run: without ``--resume`` and ``--overwrite`` (a
+    resumed run continues exactly) and without ``--run-dir`` (where the checkpoints went, a path
+    of this machine that does not change the agent)."""
+    kept, skip = [], False
+    for a in argv:
+        if skip:
+            skip = False
+        elif a == "--run-dir":
+            skip = True
+        elif a not in ("--resume", "--overwrite") and not a.startswith("--run-dir="):
+            kept.append(a)
+    return kept
 
 
 def _warm_start_record(path: pathlib.Path) -> dict:

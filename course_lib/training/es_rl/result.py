@@ -12,6 +12,7 @@ from .options import ES_CRITERIA
 
 __all__ = ["ESResult", "es_criterion_value"]
 
+
 @dataclass
 class ESResult(RunResult):
     """What an ES run leaves behind: one record per generation, and the totals.
