@@ -157,19 +157,19 @@ def rerun_web_viewer(browser):
 
 def _lesson_recording(name: str, tmp_path, seconds: float):
     """The first ``seconds`` of the shipped agent's greedy episode (the agent the notebooks use in
-    short mode), written to an ``.rrd`` with the lesson's layout as ``notebook.record_and_show``
-    writes it. Returns ``(model, trajectory, rrd, blueprint)``."""
+    short mode; a lesson with none holds its actuators mid-range), written to an ``.rrd`` with the
+    lesson's layout as ``notebook.record_and_show`` writes it. Returns ``(model, trajectory, rrd,
+    blueprint)``."""
     import gymnasium as gym
 
-    from course_lib.lessons import ball_balance, biped, quadruped
     from course_lib.lessons.notebook import lesson_blueprint
     from course_lib.viz.rerun_viz import log_episode
 
     lesson = LESSONS[name]
-    helpers = {"ball_balance": ball_balance, "quadruped": quadruped, "biped": biped}[name]
     env = lesson.make_env()
     env = gym.wrappers.TimeLimit(env, max_episode_steps=int(round(seconds / env.unwrapped.dt)))
-    _, trajectory = helpers.record_episode(course_lib.load_pretrained(lesson.pretrained), env, seed=0)
+    agent = course_lib.load_pretrained(lesson.pretrained) if lesson.published else _MiddleOfTheRange(env.action_space)
+    _, trajectory = lesson.recording(agent, env=env, seed=0)
     model = env.unwrapped.model
     blueprint = lesson_blueprint(lesson, model, trajectory)
     rrd = log_episode(model, trajectory, tmp_path / f"{name}.rrd", app_id=lesson.name, blueprint=blueprint)
@@ -242,7 +242,7 @@ def _drawn(panel: np.ndarray | None) -> bool:
     return panel is not None and float((panel.min(axis=2) >= 235).mean()) >= 0.3
 
 
-@pytest.mark.parametrize("name", ["ball_balance", "quadruped", "biped"])
+@pytest.mark.parametrize("name", MUJOCO_LESSONS)
 def test_rerun_viewer_shows_the_robot_as_the_episode_plays(rerun_web_viewer, tmp_path, name):
     """The lesson's rerun recording, opened as the notebook opens it (its blueprint, the widget's
     size), shows the robot in its 3-D view, in the robot's own colours, all along the episode: the
