@@ -420,6 +420,13 @@ def test_next_generation_evaluated_during_the_update_changes_nothing(tmp_path):
     np.testing.assert_array_equal(resumed.rl_actor_parameters, straight.rl_actor_parameters)
     np.testing.assert_array_equal(actor_params(resumed.agent), actor_params(straight.agent))
     assert not {"_pending", "_local", "search"} & set(resumed.agent.__dict__)  # nothing left on the agent
+    # the actors asked ahead were taken in the last generation: the generator is past them, as the
+    # in-process run's is, and so is the checkpoint's (a longer resumed run draws new actors)
+    assert resumed.search.ahead is None
+    assert resumed.search.rng.bit_generator.state == straight.search.rng.bit_generator.state
+    again = ESTrainer(tiny_agent(seed=99), ENV_ID, tiny_options(max_generations=4), checkpoint_dir=tmp_path)
+    longer = ESTrainer(tiny_agent(), ENV_ID, tiny_options(max_generations=4))
+    assert again.train(resume=True).column("fitness") == longer.train().column("fitness")
 
 
 @pytest.mark.slow

@@ -169,8 +169,8 @@ class ESTD3(TD3):
         self.es_options = es_options
         self.env_fn = make_env_fn(env_fn) if env_fn is not None else None
         self.search = search
-        self._pending = None  # the next generation's actors and their evaluation, when sent out ahead
-        self._local = None  # (evaluator, this process's evaluator) for the TD3 actor's episodes
+        self._pending = None  # the evaluation of the next generation's actors, when sent out ahead
+        self._local = None  # in learn(): the evaluator of this process, for the TD3 actor's episodes
 
     def _excluded_save_params(self) -> list[str]:
         return [*super()._excluded_save_params(), *_ES_ATTRIBUTES]
@@ -214,9 +214,12 @@ class ESTD3(TD3):
             n_tasks=opts.population_size + 1,
             address=opts.ray_address,
         )
-        self._pending = None
         try:
             with evaluator:  # closed on leaving; on an error or Ctrl-C its queued work is dropped
+                # the TD3 actor's episodes run here while the workers evaluate the population
+                self._local = evaluator
+                if evaluator.backend != "none":
+                    self._local = InProcessEvaluator(self.env_fn, self.actor, opts.max_steps_per_episode)
                 while self.search.generation < opts.max_generations and self.num_timesteps < total_timesteps:
                     callback.on_rollout_start()
                     record = self.run_generation(evaluator)  # noqa: F841  (callbacks read it from locals)
@@ -230,8 +233,8 @@ class ESTD3(TD3):
         finally:
             self._pending = None
             self.search.forget_ahead()  # a later learn() draws those actors again, as a straight run would
-            if getattr(self, "_local", None) is not None:
-                self._local[1].close()
+            if self._local not in (None, evaluator):
+                self._local.close()
             self._local = None
         callback.on_training_end()
         return self
@@ -242,16 +245,15 @@ class ESTD3(TD3):
         search, opts = self.search, self.es_options
         P = opts.population_size
         seeds = self._seeds(search.generation)
-        if self._pending is not None:  # asked ahead and sent out while the TD3 agent trained
-            population, sent = self._pending
-            self._pending = None
+        population = search.ask(P)  # the actors asked ahead, if they were
+        if self._pending is not None:  # those were sent out while the TD3 agent trained
+            sent, self._pending = self._pending, None
         else:
-            population = search.ask(P)
             if opts.population_actor_steps:
                 population = improve_half(self, population, opts.population_actor_steps)
             sent = evaluator.submit(population, seeds[:P])
         rl_actor = actor_vector(self)[None]
-        rl_results = self._local_evaluator(evaluator).evaluate(rl_actor, seeds[P:])  # here, while the workers run
+        rl_results = self._local.evaluate(rl_actor, seeds[P:])  # here, while the workers run
         results = sent.get() + rl_results
         candidates = np.vstack([population, rl_actor])
         fitness = np.array([np.mean(r) for r, _ in results], dtype=np.float64)
@@ -269,8 +271,7 @@ class ESTD3(TD3):
         if self._ahead_possible(evaluator) and search.generation + 1 < opts.max_generations:
             # the next generation's actors do not depend on the TD3 update: the workers evaluate
             # them while this process trains (the TD3 actor joins them afterwards)
-            ahead = search.ask_ahead(P)
-            self._pending = (ahead, evaluator.submit(ahead, self._seeds(search.generation + 1)[:P]))
+            self._pending = evaluator.submit(search.ask_ahead(P), self._seeds(search.generation + 1)[:P])
         grad_steps, critic_loss, actor_loss = self._train_on_buffer(steps)
         search.generation += 1
         record = {
@@ -304,17 +305,6 @@ class ESTD3(TD3):
         evaluator has workers of its own, and no sampled actor learns from the critic first
         (``population_actor_steps``)."""
         return evaluator.backend != "none" and not self.es_options.population_actor_steps
-
-    def _local_evaluator(self, evaluator):
-        """The evaluator of this process, for the TD3 actor's episodes while the workers evaluate
-        the population (the evaluator itself where it has no workers)."""
-        if evaluator.backend == "none":
-            return evaluator
-        local = getattr(self, "_local", None)
-        if local is None or local[0] is not evaluator:
-            local = (evaluator, InProcessEvaluator(self.env_fn, self.actor, self.es_options.max_steps_per_episode))
-            self._local = local
-        return local[1]
 
     def _train_on_buffer(self, new_steps: int) -> tuple[int, float, float]:
         """TD3's own update (critics, delayed actor, targets) for ``train_epochs`` epochs on the
