@@ -2,6 +2,7 @@
 first update on, after SB3's schedule has set its shared rate, and after save and load."""
 
 import gymnasium as gym
+from torch import nn
 import pytest
 from stable_baselines3 import SAC, TD3
 
@@ -50,3 +51,36 @@ def test_sb3s_own_classes_read_the_course_agents_and_the_other_way_round(tmp_pat
 def test_a_rate_that_is_not_positive_is_refused(rate):
     with pytest.raises(ValueError, match="actor learning rate must be a positive number"):
         CourseTD3("MlpPolicy", gym.make("Pendulum-v1"), actor_learning_rate=rate)
+
+
+class _OwnTrain(nn.Module):
+    """A module with a ``train`` of its own, which the policy's switch must call."""
+
+    def __init__(self):
+        super().__init__()
+        self.calls = 0
+
+    def train(self, mode: bool = True):
+        self.calls += 1
+        return super().train(mode)
+
+
+@pytest.mark.parametrize("algorithm", ["td3", "ddpg", "sac"])
+def test_the_training_mode_switch_sets_the_flags_sb3s_switch_sets(algorithm):
+    config = {**CONFIG, "networks": {"actor": [8], "critic": {"observation": [8], "action": [4], "joint": [8]}}}
+    agent = build_agent(algorithm, gym.make("Pendulum-v1"), config=config, seed=0)
+    policy, stock = agent.policy, type(agent.policy).__mro__[2]  # TD3Policy / SACPolicy, after the mixin
+    assert stock.__module__.startswith("stable_baselines3")
+    for mode in (True, False, True):
+        for module in policy.modules():  # scramble every flag, targets included
+            object.__setattr__(module, "training", not mode)
+        stock.set_training_mode(policy, mode)
+        expected = [m.training for m in policy.modules()]
+        for module in policy.modules():
+            object.__setattr__(module, "training", not mode)
+        policy.set_training_mode(mode)
+        assert [m.training for m in policy.modules()] == expected
+        assert policy.training is mode and policy.actor.training is mode and policy.critic.training is mode
+    policy.actor.add_module("own", _OwnTrain())
+    policy.set_training_mode(False)
+    assert policy.actor.own.calls == 1 and not policy.actor.own.training  # SB3's way, through the module's own train

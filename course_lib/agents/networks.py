@@ -15,7 +15,7 @@ from typing import Any
 
 import torch as th
 from gymnasium import spaces
-from stable_baselines3.common.policies import ContinuousCritic
+from stable_baselines3.common.policies import BaseModel, ContinuousCritic
 from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
 from stable_baselines3.sac.policies import SACPolicy
 from stable_baselines3.td3.policies import TD3Policy
@@ -161,6 +161,29 @@ class _PathPolicyMixin:
         data = super()._get_constructor_parameters()
         data["critic_paths"] = self.critic_paths
         return data
+
+    def set_training_mode(self, mode: bool) -> None:
+        """Put the actor and the critic in training (``True``) or evaluation mode, as SB3's
+        policy does, with the same effect: ``training = mode`` on every module of the actor and
+        the critic, and on the policy (the targets keep theirs).
+
+        SB3 switches three times per environment step (acting, collecting, training), and
+        ``Module.train`` walks the module tree, setting each flag through ``Module.__setattr__``:
+        60-140 us a switch for these policies. This sets the same flags directly. A module with a
+        ``train`` or ``set_training_mode`` of its own (none of the course's) is switched by SB3's
+        way instead.
+        """
+        parts = (self.actor, self.critic)
+        modules = [module for part in parts for module in part.modules()]
+        plain = all(type(part).set_training_mode is BaseModel.set_training_mode for part in parts) and all(
+            type(module).train is nn.Module.train for module in modules
+        )
+        if not plain:
+            super().set_training_mode(mode)
+            return
+        mode = bool(mode)
+        for module in (*modules, self):
+            object.__setattr__(module, "training", mode)  # what Module.train sets, without its __setattr__
 
 
 class TD3PathPolicy(_PathPolicyMixin, TD3Policy):
