@@ -2,9 +2,9 @@
 first update on, after SB3's schedule has set its shared rate, and after save and load."""
 
 import gymnasium as gym
-from torch import nn
 import pytest
 from stable_baselines3 import SAC, TD3
+from torch import nn
 
 from course_lib.agents import ALGORITHMS, CourseSAC, CourseTD3, build_agent
 
