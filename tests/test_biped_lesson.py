@@ -127,7 +127,7 @@ def test_plots_return_figures(recorded):
     assert set(terms) - {None} == set(biped.REWARD_TERMS)  # every term, the course's included
     np.testing.assert_allclose(sum(terms[t] for t in biped.REWARD_TERMS), total.get_ydata(), rtol=0, atol=1e-9)
     plt.close(fig)
-    assert biped.BIPED.plot_run is biped.plot_run
+    assert biped.BIPED.plot_run == biped.plot_run
     with pytest.raises(TypeError):
         plot_learning_curves({"bad": object()})
 

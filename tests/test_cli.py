@@ -101,19 +101,17 @@ def test_td3_baseline_of_the_es_lesson(tmp_path, monkeypatch, capsys):
 
 
 def test_the_quadrupeds_warm_start_is_a_stage_of_the_es_loop(tmp_path, monkeypatch, capsys):
-    import dataclasses
-
     from course_lib.lessons import LESSONS, Lesson
     from course_lib.training import ESResult
 
     monkeypatch.setenv("COURSE_SHORT", "1")
     asked = []  # the bar at the end (200 full episodes of a walker) is not what this test is about
 
-    def check(agent, episodes, seed, stop_early=False, **kwargs):
+    def check(self, agent, episodes=None, seed=0, stop_early=False, **kwargs):
         asked.append(type(agent).__name__)
         return {"passed": False, "episodes": 0}
 
-    monkeypatch.setitem(LESSONS, "quadruped", dataclasses.replace(LESSONS["quadruped"], check=check))
+    monkeypatch.setattr(type(LESSONS["quadruped"]), "check", check)  # the quadruped's record's class
     lesson_config = Lesson.load_config
 
     def small_buffer(self):  # the checkpoints would write a 1e6-transition buffer (~400 MB)

@@ -2,14 +2,18 @@
 
 The fixture (``tests/data/fifth_lesson``) is what a new lesson brings: a MuJoCo model in its own
 folder of ``models/`` (``scene.xml``, ``LICENSE``, ``README.md``), an env module that declares
-its id (``course_lib/envs/swing.py``), a lesson module with its ``Lesson`` record
-(``course_lib/lessons/swing.py``, which declares only its own names, bar and env), a config block
-for its algorithm (``td3_block.yaml``, added to ``course_lib/configs/td3.yaml``) and its notebook.
-The test lays them into a copy of the repository and runs, there, in fresh processes: the CLI's
+its id (``course_lib/envs/swing.py``), a lesson module with its ``Lesson`` subclass and record
+(``course_lib/lessons/swing.py``, which declares only its own names, bar and env, and takes all
+its work from ``Lesson``), a config block for its algorithm (``td3_block.yaml``, added to
+``course_lib/configs/td3.yaml``) and its notebook. The test lays them into a copy of the
+repository (with a copy of ``pretrained/``) and runs, there, in fresh processes: the CLI's
 ``list``, a short ``train``, ``simulate`` (with the reward-terms figure) and ``evaluate``; a
 recorded episode with its ``qpos`` and its 3-D view, written as a static HTML page (the record's
-default recorder and trajectory); the env contract tests; and the benchmark's environment table.
-The README's list of what a fifth lesson touches is this fixture's list of files.
+default recorder and trajectory); ``train --publish``, which ships the agent to the copy's
+``pretrained/`` with its manifest entry, and then the bar tests (``tests/test_pretrained.py``: the
+manifest's and the agent's bar); the env contract tests; the browser check of the 3-D view of the
+published agent; and the benchmark's environment table. The README's list of what a fifth lesson
+touches is this fixture's list of files and the published agent.
 """
 
 from __future__ import annotations
@@ -25,7 +29,8 @@ import pytest
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 FIXTURE = ROOT / "tests" / "data" / "fifth_lesson"
-#: What the copy holds of the repository (the pretrained agents are linked, not copied).
+#: What the copy holds of the repository, beside the whole of ``pretrained/`` (copied: the new
+#: lesson's agent is published into it).
 COPIED = ("course_lib", "models", "tests", "benchmarks", "notebooks", "conftest.py", "pyproject.toml", "README.md")
 
 
@@ -40,7 +45,7 @@ def repo(tmp_path_factory) -> pathlib.Path:
             shutil.copytree(source, root / name, ignore=ignore)
         else:
             shutil.copy2(source, root / name)
-    (root / "pretrained").symlink_to(ROOT / "pretrained", target_is_directory=True)
+    shutil.copytree(ROOT / "pretrained", root / "pretrained")
     for path in (FIXTURE / "course_lib").rglob("*.py"):
         target = root / path.relative_to(FIXTURE)
         assert not target.exists(), f"the fixture must add files, not replace {target.name}"
@@ -59,6 +64,22 @@ def _run(repo: pathlib.Path, *args: str, short: bool = True, timeout: int = 300)
     return subprocess.run([sys.executable, *args], cwd=repo, env=env, capture_output=True, text=True, timeout=timeout)
 
 
+@pytest.fixture(scope="module")
+def published(repo) -> dict:
+    """The copy once the new lesson's agent is trained by its recipe and published to the copy's
+    ``pretrained/`` (``train --publish``, which short mode refuses: the config's own budget, a
+    few seconds); its manifest entry."""
+    run_dir = "runs/swing_published"  # not the short train's folder
+    train = ("train", "swing", "--seed", "0", "--publish", "--no-progress", "--run-dir", run_dir)
+    done = _run(repo, "-m", "course_lib", *train, short=False)
+    assert done.returncode == 0, done.stderr[-3000:]
+    assert "published swing_td3.zip" in done.stdout, done.stdout[-2000:]
+    manifest = json.loads((repo / "pretrained" / "manifest.json").read_text())
+    assert (repo / "pretrained" / "swing_td3.zip").is_file() and "swing_td3" in manifest
+    assert not (ROOT / "pretrained" / "swing_td3.zip").exists()  # the repository's own folder is untouched
+    return manifest["swing_td3"]
+
+
 def test_the_command_line_lists_trains_simulates_and_evaluates_it(repo):
     listed = _run(repo, "-m", "course_lib", "list")
     assert listed.returncode == 0, listed.stderr
@@ -73,7 +94,7 @@ def test_the_command_line_lists_trains_simulates_and_evaluates_it(repo):
     assert '"return"' in simulated.stdout and figure.stat().st_size > 0  # the reward-terms figure of the default
     evaluated = _run(repo, "-m", "course_lib", "evaluate", "swing", "--agent", str(agent))
     assert evaluated.returncode in (0, 1), evaluated.stderr[-2000:]  # 1: the short-trained agent fails the bar
-    assert "bar: mean greedy return >= -50 over 3 random pushes" in evaluated.stdout
+    assert "bar: mean greedy return >= -0.5 over 3 random pushes" in evaluated.stdout
 
 
 #: Run in the copy: one episode of the swing lesson recorded for the 3-D view by its record's
@@ -82,7 +103,7 @@ RECORD_AND_VIEW = """
 import json, sys
 import numpy as np
 from course_lib import LESSONS
-from course_lib.lessons import generic
+from course_lib.lessons import Lesson
 
 class Brake:  # a damping torque: no trained agent needed
     def predict(self, obs, deterministic=True):
@@ -94,7 +115,8 @@ model = env.unwrapped.model
 run, trajectory = lesson.recording(Brake(), env, seed=0)
 shown = lesson.show_3d(model, trajectory, html_path=sys.argv[1])
 print(json.dumps({
-    "defaults": [lesson.simulate.function is generic.record_episode, lesson.trajectory_of.function is generic.trajectory_of],
+    "type": [type(lesson).__name__, isinstance(lesson, Lesson)],
+    "defaults": [getattr(type(lesson), w) is getattr(Lesson, w) for w in ("simulate", "trajectory_of", "check", "plot_run")],
     "nq": model.nq,
     "steps": run["steps"],
     "qpos": list(run["qpos"].shape),
@@ -114,7 +136,8 @@ def test_its_episode_is_recorded_with_qpos_and_viewed_in_3d(repo, tmp_path):
     done = _run(repo, "-c", RECORD_AND_VIEW, str(page))
     assert done.returncode == 0, done.stderr[-3000:]
     out = json.loads(done.stdout.strip().splitlines()[-1])
-    assert out["defaults"] == [True, True]  # the lesson declares neither: the course's recorder and trajectory
+    assert out["type"] == ["SwingLesson", True]  # the lesson's own subclass, declared in its module
+    assert out["defaults"] == [True] * 4  # it overrides none: the course's recorder, trajectory, check and figure
     steps = out["steps"]
     assert steps == 100 and out["nq"] == 1  # the fixture env's time limit, one hinge
     assert out["qpos"] == out["trajectory_qpos"] == [steps + 1, 1] and out["same_qpos"] and out["same_times"]
@@ -123,6 +146,38 @@ def test_its_episode_is_recorded_with_qpos_and_viewed_in_3d(repo, tmp_path):
     assert out["series"] == sorted(series | {"reward/still", "reward/control", "reward/total"})
     html = page.read_text(encoding="utf-8")
     assert out["shown"] and page.stat().st_size > 100_000 and "<html" in html and "MeshCat.Viewer" in html
+
+
+def test_the_bar_tests_take_its_published_agent(repo, published):
+    """Published by ``train --publish``, the agent is the bar tests' as every lesson's is: its
+    manifest entry and its bar on the tests' own resets (``tests/test_pretrained.py``, run in the
+    copy on the new lesson's cases)."""
+    assert published["command"].startswith("python -m course_lib train swing --seed 0") and published["evaluation"]["passed"]
+    select = "swing or test_published_lessons_match_the_manifest"
+    done = _run(repo, "-m", "pytest", "-v", "-p", "no:cacheprovider", "tests/test_pretrained.py", "-k", select)
+    assert done.returncode == 0, done.stdout[-3000:]
+    ran = {line.split(" ")[0].split("::")[-1] for line in done.stdout.splitlines() if " PASSED" in line}
+    assert ran == {"test_published_lessons_match_the_manifest", "test_pretrained_agent_meets_its_bar[swing]"}, done.stdout[-2000:]
+    assert "2 passed" in done.stdout.strip().splitlines()[-1], done.stdout[-500:]
+    left = _run(repo, "-c", ZERO_TORQUE_REPORT)  # the same bar fails a rod left to swing
+    assert left.returncode == 0, left.stderr[-2000:]
+    report = json.loads(left.stdout)
+    assert report["passed"] is False and report["mean_return"] < -1.0, report
+
+
+#: Run in the copy: the swing lesson's bar (the bar tests' resets) for an agent that gives no torque.
+ZERO_TORQUE_REPORT = """
+import json
+import numpy as np
+from course_lib import LESSONS
+
+class NoTorque:
+    def predict(self, obs, deterministic=True):
+        return np.zeros(1, np.float32), None
+
+report = LESSONS["swing"].evaluate(NoTorque(), seed=900_000)
+print(json.dumps({"passed": bool(report["passed"]), "mean_return": float(report["mean_return"])}))
+"""
 
 
 def test_the_env_contract_tests_take_it(repo):
@@ -145,9 +200,10 @@ def test_the_env_contract_tests_take_it(repo):
     assert passed == collected > 10, done.stdout[-500:]  # every contract test the biped takes, on the new env
 
 
-def test_the_browser_check_of_the_3d_view_takes_it(repo):
-    """The browser check of the meshcat view (headless Chromium) runs on the new lesson too: its
-    robot drawn, framed, in the first frame. Skipped, as that test is, without a Chromium."""
+def test_the_browser_check_of_the_3d_view_takes_it(repo, published):
+    """The browser check of the meshcat view (headless Chromium) runs on the new lesson too, an
+    episode of its published agent: its robot drawn, framed, in the first frame. Skipped, as that
+    test is, without a Chromium."""
     from test_browser_views import CHROMIUM
 
     if CHROMIUM is None:

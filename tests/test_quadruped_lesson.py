@@ -92,7 +92,7 @@ def test_evaluate_fails_the_stander_for_not_walking():
     assert expected <= set(report)
     assert report["passed"] is False and report["episodes"] == 2 and report["falls"] == 0
     assert abs(report["min_travel_m"]) < 0.1 and report["mean_return"] < 190
-    assert LESSONS["quadruped"].check is quadruped.evaluate and LESSONS["quadruped"] is quadruped.QUADRUPED
+    assert LESSONS["quadruped"].check == quadruped.evaluate and LESSONS["quadruped"] is quadruped.QUADRUPED
 
 
 def test_noise_summary_and_sample(env):

@@ -1,7 +1,7 @@
 """Every lesson's recorded reward terms sum to its recorded reward, and the reward-terms figure
-draws terms that sum to the reward it draws; a lesson record without a figure of its own draws
-that one. Short episodes (60 steps at most) of the shipped agent and of an agent whose actions
-are all zero (which fells the walking robots)."""
+draws terms that sum to the reward it draws; a lesson record without a figure of its own (a plain
+:class:`Lesson`, whose ``plot_run`` it is) draws that one. Short episodes (60 steps at most) of
+the shipped agent and of an agent whose actions are all zero (which fells the walking robots)."""
 
 import dataclasses
 
@@ -16,7 +16,6 @@ import pytest  # noqa: E402
 import course_lib  # noqa: E402, F401
 from course_lib import load_pretrained  # noqa: E402
 from course_lib.lessons import LESSONS, Lesson  # noqa: E402
-from course_lib.lessons.record import RewardSumFigure  # noqa: E402
 from course_lib.viz import plots  # noqa: E402
 
 STEPS = 60
@@ -108,10 +107,8 @@ def test_the_lesson_s_own_figure_draws(lesson, runs):
 
 
 def test_a_record_without_its_own_figure_draws_the_reward_sum(lesson, runs):
-    given = {f.name: getattr(lesson, f.name) for f in dataclasses.fields(Lesson) if f.name != "plot_run"}
-    record = Lesson(**given)  # no plot_run given
-    assert record.plot_run == RewardSumFigure(lesson.reward_terms)
-    assert dataclasses.replace(record, reward_terms=lesson.reward_terms[:1]).plot_run.terms == lesson.reward_terms[:1]
+    record = Lesson(**{f.name: getattr(lesson, f.name) for f in dataclasses.fields(Lesson)})  # the plain class's work
+    assert type(record).plot_run is Lesson.plot_run
     fig = record.plot_run(runs["zero"])  # as `simulate --plot` draws it
     top, bottom = fig.axes
     assert "Reward terms" in top.get_title()
@@ -123,11 +120,19 @@ def test_a_record_without_its_own_figure_draws_the_reward_sum(lesson, runs):
         for gid, values in drawn(theirs).items():
             np.testing.assert_array_equal(drawn(ours)[gid], values)
     plt.close("all")
+    fewer = dataclasses.replace(record, reward_terms=lesson.reward_terms[:1])  # the figure follows the record's data
+    if len(lesson.reward_terms) > 1:
+        with pytest.raises(ValueError, match=f"the terms {lesson.reward_terms[0]} do not sum to the reward"):
+            fewer.plot_run(runs["shipped"])
 
 
 def test_a_record_s_own_figure_stays_its_own(lesson):
-    assert dataclasses.replace(lesson, plot_run=None).plot_run == RewardSumFigure(lesson.reward_terms)
-    with pytest.raises(TypeError, match="plot_run"):
+    copy = dataclasses.replace(lesson, title="renamed")
+    assert type(copy) is type(lesson) and copy.plot_run.__func__ is type(lesson).plot_run
+    assert dataclasses.replace(lesson) == lesson and copy != lesson  # equal by class and data
+    plain = Lesson(**{f.name: getattr(lesson, f.name) for f in dataclasses.fields(Lesson)})
+    assert (plain == lesson) is (type(lesson) is Lesson)
+    with pytest.raises(TypeError, match="plot_run"):  # the figure is the class's work, not a field
         dataclasses.replace(lesson, plot_run="plot_gait")
 
 

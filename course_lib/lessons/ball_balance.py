@@ -14,6 +14,7 @@ __all__ = [
     "ACTION_NAMES",
     "BALL_BALANCE",
     "BALL_BALANCE_ROBUST",
+    "BallBalanceLesson",
     "bar_checks",
     "corner_drops",
     "drop_test",
@@ -30,6 +31,7 @@ __all__ = [
     "REWARD_MAGNITUDES",
     "REWARD_TERMS",
     "ROBUST_BALLS",
+    "RobustBallBalanceLesson",
     "robustness_table",
     "show_3d",
     "simulate",
@@ -70,56 +72,6 @@ _STATE_INFO = {"ball_xy": "ball_position", "plate_angles": "plate_angles"}
 _STEP_INFO = {magnitude: magnitude for magnitude in REWARD_MAGNITUDES}
 
 
-def simulate(
-    agent, env: gym.Env | None = None, seed: int | None = 0, ball_position=None, record_qpos: bool = False, joint_angles=None
-) -> dict:
-    """One greedy episode: :func:`~course_lib.lessons.generic.record_episode` of
-    :data:`BALL_BALANCE` (``t``, ``obs``, ``action`` and their columns by name, ``reward``, each
-    of :data:`REWARD_TERMS`, signed: they sum to ``reward``, step by step; ``return``, ``steps``,
-    ``fell``: the ball left the plate; with ``record_qpos``, ``qpos``), with each of
-    :data:`REWARD_MAGNITUDES` (the formula's ``R_ball``, ``R_plate``, ``R_control``, all >= 0)
-    per step, and ``ball_xy`` (ball position on the plate, m) and ``plate_angles`` (rad) per
-    state. On ``env``, or on a new env of the nominal ball, closed after. ``ball_position`` and
-    ``joint_angles`` (joints 6 and 7, rad) replace the reset's draws."""
-    options = {k: v for k, v in (("ball_position", ball_position), ("joint_angles", joint_angles)) if v is not None} or None
-    kwargs = {"options": options, "record_qpos": record_qpos, "state_info": _STATE_INFO, "step_info": _STEP_INFO}
-    return generic.record_episode(BALL_BALANCE, agent, env, seed, **kwargs)
-
-
-def evaluate(agent, episodes: int | None = None, seed: int = 0, stop_early: bool = False) -> dict:
-    """The bar of :data:`BALL_BALANCE`: a mean greedy return of at least ``mean_return`` over
-    ``episodes`` random resets (the bar's unless given), the ball on the plate in every one, and
-    from ``start`` (m), with the arm at its nominal pose (the original's simulation), the ball
-    within ``final_distance`` (m) of the centre at the end. ``stop_early``: stop at the first drop."""
-    bar = BALL_BALANCE.bar
-    episodes = bar.episodes if episodes is None else episodes
-    env = make_env()
-    u = env.unwrapped
-    try:
-        runs = []
-        for i in range(episodes):
-            runs.append(simulate(agent, env=env, seed=seed + i))
-            if stop_early and runs[-1]["fell"]:
-                break
-        nominal = (u.Q6_NOMINAL, u.Q7_NOMINAL)
-        start = simulate(agent, env=env, seed=seed, ball_position=bar["start"], joint_angles=nominal)
-    finally:
-        env.close()
-    returns = [r["return"] for r in runs]
-    final_distance = float(np.linalg.norm(start["ball_xy"][-1]))
-    passed = float(np.mean(returns)) >= bar["mean_return"] and not any(r["fell"] for r in runs) and not start["fell"]
-    passed = passed and final_distance <= bar["final_distance"]
-    return {
-        "passed": bool(passed),
-        "episodes": len(runs),
-        "mean_return": float(np.mean(returns)),
-        "min_return": float(np.min(returns)),
-        "falls": int(sum(r["fell"] for r in runs)),
-        "returns": returns,
-        "final_distance_from_0.1_-0.1": final_distance,
-    }
-
-
 def corner_drops(agent, resets: int = 200, seed: int = 0) -> dict:
     """From the bar's start, (0.1, -0.1) m, after ``resets`` random arm resets (the joints up to
     5 degrees off): how often the ball is lost. A few tilts roll it over the near edge within a
@@ -149,47 +101,6 @@ HEAVY_BALLS = {
     "4 x the mass": {"ball_mass": 4.0 * BallParameters.mass},
     "8 x the mass": {"ball_mass": 8.0 * BallParameters.mass},
 }
-
-
-def evaluate_robust(
-    agent, episodes: int | None = None, seed: int = 0, stop_early: bool = False, balls: dict | None = None
-) -> dict:
-    """The bar of :data:`BALL_BALANCE_ROBUST`: for each of its balls (:data:`ROBUST_BALLS`), a mean
-    greedy return of at least ``mean_return`` over ``episodes`` random resets (the bar's unless
-    given) and the ball on the plate in every one. ``stop_early``: stop at the first ball that fails.
-    ``balls``: other balls, ``{label: env keywords}`` (e.g. ``{**ROBUST_BALLS, **HEAVY_BALLS}``), scored
-    the same way."""
-    bar = BALL_BALANCE_ROBUST.bar
-    episodes = bar.episodes if episodes is None else episodes
-    balls = {label: ROBUST_BALLS[label] for label in bar["balls"]} if balls is None else dict(balls)
-    if not balls:
-        raise ValueError("balls: give at least one ball, {label: env keywords}.")
-    per_ball, passed = {}, True
-    for label, kwargs in balls.items():
-        env = make_env(**kwargs)
-        try:
-            runs = [simulate(agent, env=env, seed=seed + i) for i in range(episodes)]
-        finally:
-            env.close()
-        returns = [r["return"] for r in runs]
-        falls = int(sum(r["fell"] for r in runs))
-        ok = float(np.mean(returns)) >= bar["mean_return"] and falls == 0
-        passed = passed and ok
-        per_ball[label] = {
-            "passed": ok,
-            "mean_return": float(np.mean(returns)),
-            "min_return": float(np.min(returns)),
-            "falls": falls,
-        }
-        if stop_early and not ok:
-            break
-    return {
-        "passed": bool(passed),
-        "episodes": episodes * len(per_ball),
-        "balls": per_ball,
-        "mean_return": float(np.mean([b["mean_return"] for b in per_ball.values()])),
-        "falls": int(sum(b["falls"] for b in per_ball.values())),
-    }
 
 
 def drop_test(height: float = 0.1, duration: float = 1.0) -> dict:
@@ -224,28 +135,8 @@ def drop_test(height: float = 0.1, duration: float = 1.0) -> dict:
 
 
 # ----------------------------------------------------------------------------------------------
-# Recordings for the 3-D viewers
+# A picture of the plate
 # ----------------------------------------------------------------------------------------------
-
-
-def trajectory_of(run: dict, model):
-    """A :class:`~course_lib.viz.recording.Trajectory` of a :func:`simulate` run (with ``record_qpos=True``).
-
-    Row 0 is the state after the reset, row ``k + 1`` the state after step ``k``. Series:
-    ``obs/<name>`` for each of the 22 observations (:data:`OBSERVATION_NAMES`),
-    ``action/tau6``, ``action/tau7`` (normalised), ``reward/<term>`` for each of
-    :data:`REWARD_TERMS` (``reward/ball_reward``, ``reward/plate_penalty``,
-    ``reward/control_penalty``, signed: they sum to ``reward/total``), ``reward/total``
-    (:func:`~course_lib.lessons.generic.trajectory_of`), and the lesson's own ``plate/roll``,
-    ``plate/pitch``, ``plate/yaw`` (rad), ``ball/x``, ``ball/y`` (m, on the plate). What step
-    ``k`` did (its action, its reward) is stored on row ``k + 1``, with the state it led to; row
-    0 holds NaN there. Path ``ball``: the ball's centre in the world frame, one point per row.
-    """
-    angles = np.asarray(run["plate_angles"], dtype=float)
-    series = {f"plate/{name}": angles[:, i] for i, name in enumerate(("roll", "pitch", "yaw"))}
-    xy = np.asarray(run["ball_xy"], dtype=float)
-    series.update({"ball/x": xy[:, 0], "ball/y": xy[:, 1]})
-    return generic.trajectory_of(BALL_BALANCE, run, model, series=series, paths=("ball",))
 
 
 def plate_closeup(
@@ -394,11 +285,151 @@ def reset_positions(resets: int = 200, seed: int = 0) -> np.ndarray:
         env.close()
 
 
-def plot_run(run: dict):
-    """The lesson's figure of one :func:`simulate` episode: the ball's path on the plate."""
-    from ..viz.plots import plot_ball_path
+# ----------------------------------------------------------------------------------------------
+# The records
+# ----------------------------------------------------------------------------------------------
 
-    return plot_ball_path(run, KinovaBallBalanceEnv.PLATE_HALF_SIZE)
+
+class BallBalanceLesson(Lesson):
+    """Lesson 1's record, :data:`BALL_BALANCE`: a :class:`~course_lib.lessons.Lesson` whose
+    episode records the ball's options and series (:meth:`simulate`), whose bar adds the
+    original's start of the ball (:meth:`check`), whose 3-D trajectory holds the plate's angles
+    and the ball's path (:meth:`trajectory_of`) and whose figure is the ball's path on the plate
+    (:meth:`plot_run`)."""
+
+    def simulate(
+        self,
+        agent,
+        env: gym.Env | None = None,
+        seed: int | None = 0,
+        ball_position=None,
+        record_qpos: bool = False,
+        joint_angles=None,
+    ) -> dict:
+        """One greedy episode: :func:`~course_lib.lessons.generic.record_episode` of the record
+        (``t``, ``obs``, ``action`` and their columns by name, ``reward``, each of
+        :data:`REWARD_TERMS`, signed: they sum to ``reward``, step by step; ``return``, ``steps``,
+        ``fell``: the ball left the plate; with ``record_qpos``, ``qpos``), with each of
+        :data:`REWARD_MAGNITUDES` (the formula's ``R_ball``, ``R_plate``, ``R_control``, all >= 0)
+        per step, and ``ball_xy`` (ball position on the plate, m) and ``plate_angles`` (rad) per
+        state. On ``env``, or on a new env of the nominal ball (:func:`make_env`: the registered
+        defaults, not the record's ``env_kwargs``), closed after. ``ball_position`` and
+        ``joint_angles`` (joints 6 and 7, rad) replace the reset's draws."""
+        options = {k: v for k, v in (("ball_position", ball_position), ("joint_angles", joint_angles)) if v is not None} or None
+        kwargs = {"options": options, "record_qpos": record_qpos, "state_info": _STATE_INFO, "step_info": _STEP_INFO}
+        own = env is None
+        env = make_env() if own else env
+        try:
+            return generic.record_episode(self, agent, env, seed, **kwargs)
+        finally:
+            if own:
+                env.close()
+
+    def check(self, agent, episodes: int | None = None, seed: int = 0, stop_early: bool = False) -> dict:
+        """The bar of :data:`BALL_BALANCE`: a mean greedy return of at least ``mean_return`` over
+        ``episodes`` random resets (the bar's unless given) of the nominal ball, the ball on the
+        plate in every one, and from ``start`` (m), with the arm at its nominal pose (the
+        original's simulation), the ball within ``final_distance`` (m) of the centre at the end.
+        ``stop_early``: stop at the first drop."""
+        bar = self.bar
+        episodes = bar.episodes if episodes is None else episodes
+        env = make_env()
+        u = env.unwrapped
+        try:
+            runs = []
+            for i in range(episodes):
+                runs.append(self.simulate(agent, env=env, seed=seed + i))
+                if stop_early and runs[-1]["fell"]:
+                    break
+            nominal = (u.Q6_NOMINAL, u.Q7_NOMINAL)
+            start = self.simulate(agent, env=env, seed=seed, ball_position=bar["start"], joint_angles=nominal)
+        finally:
+            env.close()
+        returns = [r["return"] for r in runs]
+        final_distance = float(np.linalg.norm(start["ball_xy"][-1]))
+        passed = float(np.mean(returns)) >= bar["mean_return"] and not any(r["fell"] for r in runs) and not start["fell"]
+        passed = passed and final_distance <= bar["final_distance"]
+        return {
+            "passed": bool(passed),
+            "episodes": len(runs),
+            "mean_return": float(np.mean(returns)),
+            "min_return": float(np.min(returns)),
+            "falls": int(sum(r["fell"] for r in runs)),
+            "returns": returns,
+            "final_distance_from_0.1_-0.1": final_distance,
+        }
+
+    def trajectory_of(self, run: dict, model):
+        """A :class:`~course_lib.viz.recording.Trajectory` of a :meth:`simulate` run (with
+        ``record_qpos=True``).
+
+        Row 0 is the state after the reset, row ``k + 1`` the state after step ``k``. Series:
+        ``obs/<name>`` for each of the 22 observations (:data:`OBSERVATION_NAMES`),
+        ``action/tau6``, ``action/tau7`` (normalised), ``reward/<term>`` for each of
+        :data:`REWARD_TERMS` (``reward/ball_reward``, ``reward/plate_penalty``,
+        ``reward/control_penalty``, signed: they sum to ``reward/total``), ``reward/total``
+        (:func:`~course_lib.lessons.generic.trajectory_of`), and the lesson's own ``plate/roll``,
+        ``plate/pitch``, ``plate/yaw`` (rad), ``ball/x``, ``ball/y`` (m, on the plate). What step
+        ``k`` did (its action, its reward) is stored on row ``k + 1``, with the state it led to;
+        row 0 holds NaN there. Path ``ball``: the ball's centre in the world frame, one point per
+        row.
+        """
+        angles = np.asarray(run["plate_angles"], dtype=float)
+        series = {f"plate/{name}": angles[:, i] for i, name in enumerate(("roll", "pitch", "yaw"))}
+        xy = np.asarray(run["ball_xy"], dtype=float)
+        series.update({"ball/x": xy[:, 0], "ball/y": xy[:, 1]})
+        return generic.trajectory_of(self, run, model, series=series, paths=("ball",))
+
+    def plot_run(self, run: dict):
+        """The lesson's figure of one :meth:`simulate` episode: the ball's path on the plate."""
+        from ..viz.plots import plot_ball_path
+
+        return plot_ball_path(run, KinovaBallBalanceEnv.PLATE_HALF_SIZE)
+
+
+class RobustBallBalanceLesson(BallBalanceLesson):
+    """Lesson 1's second record, :data:`BALL_BALANCE_ROBUST`: the ball lesson whose bar is
+    passed on each of several balls (:meth:`check`)."""
+
+    def check(
+        self, agent, episodes: int | None = None, seed: int = 0, stop_early: bool = False, balls: dict | None = None
+    ) -> dict:
+        """The bar of :data:`BALL_BALANCE_ROBUST`: for each of its balls (:data:`ROBUST_BALLS`), a
+        mean greedy return of at least ``mean_return`` over ``episodes`` random resets (the bar's
+        unless given) and the ball on the plate in every one. ``stop_early``: stop at the first
+        ball that fails. ``balls``: other balls, ``{label: env keywords}`` (e.g. ``{**ROBUST_BALLS,
+        **HEAVY_BALLS}``), scored the same way."""
+        bar = self.bar
+        episodes = bar.episodes if episodes is None else episodes
+        balls = {label: ROBUST_BALLS[label] for label in bar["balls"]} if balls is None else dict(balls)
+        if not balls:
+            raise ValueError("balls: give at least one ball, {label: env keywords}.")
+        per_ball, passed = {}, True
+        for label, kwargs in balls.items():
+            env = make_env(**kwargs)
+            try:
+                runs = [self.simulate(agent, env=env, seed=seed + i) for i in range(episodes)]
+            finally:
+                env.close()
+            returns = [r["return"] for r in runs]
+            falls = int(sum(r["fell"] for r in runs))
+            ok = float(np.mean(returns)) >= bar["mean_return"] and falls == 0
+            passed = passed and ok
+            per_ball[label] = {
+                "passed": ok,
+                "mean_return": float(np.mean(returns)),
+                "min_return": float(np.min(returns)),
+                "falls": falls,
+            }
+            if stop_early and not ok:
+                break
+        return {
+            "passed": bool(passed),
+            "episodes": episodes * len(per_ball),
+            "balls": per_ball,
+            "mean_return": float(np.mean([b["mean_return"] for b in per_ball.values()])),
+            "falls": int(sum(b["falls"] for b in per_ball.values())),
+        }
 
 
 #: Lesson 1's 3-D view (the plate and the arm, from above) and recording plots, for both its agents.
@@ -410,9 +441,6 @@ _BALL_LESSON = {
     "max_episode_steps": KinovaBallBalanceEnv.MAX_STEPS,
     "algorithm": "sac",
     "notebook": "01_ball_balance_sac.ipynb",
-    "simulate": simulate,
-    "trajectory_of": trajectory_of,
-    "plot_run": plot_run,
     "observation_names": OBSERVATION_NAMES,
     "action_names": ACTION_NAMES,
     "reward_terms": REWARD_TERMS,
@@ -421,7 +449,7 @@ _BALL_LESSON = {
 }
 
 #: Lesson 1's record: the nominal ping-pong ball.
-BALL_BALANCE = Lesson(
+BALL_BALANCE = BallBalanceLesson(
     name="ball_balance",
     title="Kinova Gen3 ball balance",
     pretrained="ball_balance_sac",
@@ -435,7 +463,6 @@ BALL_BALANCE = Lesson(
             "final_distance": 0.01,  # m from the centre at the end, from that start
         },
     ),
-    check=evaluate,
     training_minutes=(15, 30),
     stages=(
         Stage(
@@ -449,7 +476,7 @@ BALL_BALANCE = Lesson(
     **_BALL_LESSON,
 )
 #: Lesson 1's second record: any ball, a new one at every reset.
-BALL_BALANCE_ROBUST = Lesson(
+BALL_BALANCE_ROBUST = RobustBallBalanceLesson(
     name="ball_balance_robust",
     title="Kinova Gen3 ball balance, any ball",
     pretrained="ball_balance_sac_robust",
@@ -459,7 +486,6 @@ BALL_BALANCE_ROBUST = Lesson(
         episodes=10,
         thresholds={"mean_return": 700.0, "balls": tuple(ROBUST_BALLS)},
     ),
-    check=evaluate_robust,
     training_minutes=(7, 15),
     stages=(
         Stage(
@@ -476,8 +502,13 @@ BALL_BALANCE_ROBUST = Lesson(
     **_BALL_LESSON,
 )
 LESSON_RECORDS = (BALL_BALANCE, BALL_BALANCE_ROBUST)
-#: One greedy episode of the nominal ball and its viewer trajectory, ``(run, trajectory)``
-#: (keywords: :func:`simulate`'s, e.g. ``ball_position``), and its 3-D replay framed on the
-#: plate: :meth:`~course_lib.lessons.Lesson.recording` and :meth:`~course_lib.lessons.Lesson.show_3d`
-#: of :data:`BALL_BALANCE`.
+#: The records' work, bound to them: ``simulate`` (one recorded greedy episode, on the nominal
+#: ball unless given an env), ``evaluate`` (the bar of :data:`BALL_BALANCE`), ``evaluate_robust``
+#: (that of :data:`BALL_BALANCE_ROBUST`), ``trajectory_of`` and ``plot_run`` (the ball's path on
+#: the plate); and one greedy episode of the nominal ball and its viewer trajectory, ``(run,
+#: trajectory)`` (keywords: :meth:`BallBalanceLesson.simulate`'s, e.g. ``ball_position``), and its
+#: 3-D replay framed on the plate: :meth:`~course_lib.lessons.Lesson.recording` and
+#: :meth:`~course_lib.lessons.Lesson.show_3d` of :data:`BALL_BALANCE`.
+simulate, evaluate, evaluate_robust = BALL_BALANCE.simulate, BALL_BALANCE.check, BALL_BALANCE_ROBUST.check
+trajectory_of, plot_run = BALL_BALANCE.trajectory_of, BALL_BALANCE.plot_run
 record_episode, show_3d = BALL_BALANCE.recording, BALL_BALANCE.show_3d

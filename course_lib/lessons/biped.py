@@ -18,6 +18,7 @@ __all__ = [
     "reward_comparison",
     "push_test",
     "BIPED",
+    "BipedLesson",
     "LESSON_RECORDS",
     "OBSERVATION_NAMES",
     "ACTION_NAMES",
@@ -243,23 +244,27 @@ def compare_at_budget(curves: dict, budget: int | None = None) -> dict:
     return out
 
 
-def plot_run(run: dict):
-    """The lesson's figure of one :func:`simulate` episode: the return so far and the running sum
-    of every signed reward term, the course's included, which add up to it
-    (:func:`~course_lib.viz.plots.plot_reward_sum`'s cumulative view of :data:`REWARD_TERMS`)."""
-    from ..viz.plots import plot_reward_sum
+class BipedLesson(WalkingLesson):
+    """Lesson 3's record: a :class:`~course_lib.lessons.walking.WalkingLesson` with the running
+    sum of the reward terms as its figure and a plain-TD3 baseline."""
 
-    return plot_reward_sum(run, REWARD_TERMS, view="cumulative")
+    def plot_run(self, run: dict):
+        """The lesson's figure of one :meth:`simulate` episode: the return so far and the running
+        sum of every signed reward term, the course's included, which add up to it
+        (:func:`~course_lib.viz.plots.plot_reward_sum`'s cumulative view of the record's
+        ``reward_terms``, :data:`REWARD_TERMS`)."""
+        from ..viz.plots import plot_reward_sum
 
+        return plot_reward_sum(run, self.reward_terms, view="cumulative")
 
-def baseline(env_steps: int):
-    """The plain-TD3 baseline of ``python -m course_lib baseline biped``: ``(td3_config(),
-    td3_options(env_steps))``."""
-    return td3_config(), td3_options(env_steps)
+    def baseline(self, env_steps: int):
+        """The plain-TD3 baseline of ``python -m course_lib baseline biped``: ``(td3_config(),
+        td3_options(env_steps))``."""
+        return td3_config(), td3_options(env_steps)
 
 
 #: Lesson 3's record.
-BIPED = WalkingLesson(
+BIPED = BipedLesson(
     name="biped",
     title="Biped walking with an evolution strategy",
     env_id="course_lib/BipedWalk-v0",
@@ -273,12 +278,10 @@ BIPED = WalkingLesson(
         best_return=250.0,  # the original's stop value (a generation reward of 250)
         travel=1.5,  # m forward in 10 s, in every full episode: the reward must come from walking
     ),
-    plot_run=plot_run,
     observation_names=OBSERVATION_NAMES,
     side_angle="yaw",
     training_minutes=(85, 210),
     training_kind="es",
-    baseline=baseline,
     stages=(
         Stage(
             "walker",
@@ -297,11 +300,12 @@ BIPED = WalkingLesson(
     ),
 )
 LESSON_RECORDS = (BIPED,)
-#: The record's work, bound to :data:`BIPED` (:class:`~course_lib.lessons.walking.WalkingLesson`):
-#: ``make_env`` (the lesson's env), ``simulate`` (one recorded greedy episode), ``evaluate`` (the
-#: record's ``check``: its bar), ``trajectory_of``, ``push_test`` and ``reward_comparison``; and
-#: one greedy episode with its viewer trajectory, ``(run, trajectory)``, and its 3-D replay framed
-#: as the record says: ``record_episode`` and ``show_3d``, the record's ``recording`` and ``show_3d``.
+#: The record's work, bound to :data:`BIPED` (:class:`BipedLesson`): ``make_env`` (the lesson's
+#: env), ``simulate`` (one recorded greedy episode), ``evaluate`` (the record's ``check``: its
+#: bar), ``trajectory_of``, ``plot_run`` (the running sums of the reward terms), ``push_test`` and
+#: ``reward_comparison``; and one greedy episode with its viewer trajectory, ``(run,
+#: trajectory)``, and its 3-D replay framed as the record says: ``record_episode`` and
+#: ``show_3d``, the record's ``recording`` and ``show_3d``.
 make_env, simulate, evaluate, trajectory_of = BIPED.make_env, BIPED.simulate, BIPED.check, BIPED.trajectory_of
-push_test, reward_comparison = BIPED.push_test, BIPED.reward_comparison
+plot_run, push_test, reward_comparison = BIPED.plot_run, BIPED.push_test, BIPED.reward_comparison
 record_episode, show_3d = BIPED.recording, BIPED.show_3d

@@ -1,15 +1,14 @@
-"""The course's one episode recorder, and what a lesson gets where its module declares none of its
-own: the recorder as its ``simulate``, the 3-D viewers' trajectory of a recorded episode as its
-``trajectory_of``, and a bar on the mean return as its ``check``.
+"""The course's one episode recorder and the 3-D viewers' trajectory of a recorded episode: the
+work of :meth:`Lesson.simulate <course_lib.lessons.Lesson.simulate>` and
+:meth:`Lesson.trajectory_of <course_lib.lessons.Lesson.trajectory_of>`, which a lesson's subclass
+calls with its own options.
 
-Every lesson's greedy episodes are recorded by :func:`record_episode`: a record given no
-``simulate`` uses it as it is; the walking and ball lessons call it with their options
-(``record_qpos``, ``action_noise``, a per-state hook, reset options, more entries of ``info``) and
-add their own derived series. A record given no ``trajectory_of`` builds its viewer trajectory
-(the states' ``qpos``: any MuJoCo lesson) with :func:`trajectory_of`, which the walking and ball
-lessons call with their own series and paths. A record given no ``check`` is judged by
-:func:`return_check`: its bar's ``mean_return`` threshold over the bar's resets, and at most
-``max_falls`` episodes ended by the env (``0`` where the bar names none).
+Every lesson's greedy episodes are recorded by :func:`record_episode`: a plain
+:class:`~course_lib.lessons.Lesson` record uses it as it is; the walking and ball lessons call it
+with their options (``record_qpos``, ``action_noise``, a per-state hook, reset options, more
+entries of ``info``) and add their own derived series. A record's viewer trajectory (the states'
+``qpos``: any MuJoCo lesson) is built by :func:`trajectory_of`, which the walking and ball lessons
+call with their own series and paths.
 """
 
 from __future__ import annotations
@@ -22,7 +21,7 @@ import numpy as np
 
 from ..episodes import RECORDABLE, run_episode
 
-__all__ = ["LessonDefault", "after_step", "episode_series", "record_episode", "return_check", "trajectory_of"]
+__all__ = ["after_step", "episode_series", "record_episode", "trajectory_of"]
 
 
 def _greedy(agent, action_space, seed: int | None, action_noise: float) -> Callable[[Any], Any]:
@@ -184,53 +183,3 @@ def trajectory_of(lesson, run: dict, model, series: Mapping | None = None, paths
     for body in paths:
         trajectory.add_body_path(model, body)
     return trajectory
-
-
-def return_check(lesson, agent, episodes: int, seed: int = 0, stop_early: bool = False) -> dict:
-    """The bar of a lesson with a mean-return threshold: over ``episodes`` greedy episodes (resets
-    ``seed, seed + 1, ...``) the mean return is at least ``bar["mean_return"]`` and at most
-    ``bar["max_falls"]`` (0 where the bar has none) episodes end by the env's termination.
-    ``stop_early``: stop at the first fall past that number."""
-    thresholds = lesson.bar.thresholds
-    if "mean_return" not in thresholds:
-        raise ValueError(f"Lesson {lesson.name!r}: a bar without a check of its own needs a 'mean_return' threshold.")
-    max_falls = int(thresholds.get("max_falls", 0))
-    env = lesson.make_env()
-    runs = []
-    try:
-        for i in range(episodes):
-            runs.append(lesson.simulate(agent, env=env, seed=seed + i))
-            if stop_early and sum(r["fell"] for r in runs) > max_falls:
-                break
-    finally:
-        env.close()
-    returns = [r["return"] for r in runs]
-    falls = sum(r["fell"] for r in runs)
-    return {
-        "passed": bool(float(np.mean(returns)) >= float(thresholds["mean_return"]) and falls <= max_falls),
-        "episodes": len(runs),
-        "falls": int(falls),
-        "mean_return": float(np.mean(returns)),
-        "min_return": float(min(returns)),
-        "returns": returns,
-    }
-
-
-class LessonDefault:
-    """A record's ``simulate``, ``trajectory_of`` or ``check`` where its module gives none:
-    ``function(lesson, ...)`` bound to the record (called as the record's own function would be)."""
-
-    def __init__(self, function, lesson):
-        self.function, self.lesson = function, lesson
-
-    def __call__(self, *args, **kwargs):
-        return self.function(self.lesson, *args, **kwargs)
-
-    def __repr__(self) -> str:  # not the record's repr, which holds this
-        return f"LessonDefault({self.function.__name__}, {self.lesson.name!r})"
-
-    def __eq__(self, other) -> bool:
-        return isinstance(other, LessonDefault) and other.function is self.function and other.lesson.name == self.lesson.name
-
-    def __hash__(self) -> int:
-        return hash((self.function.__name__, self.lesson.name))

@@ -23,6 +23,7 @@ __all__ = [
     "reward_design_table",
     "push_test",
     "QUADRUPED",
+    "QuadrupedLesson",
     "LESSON_RECORDS",
     "OBSERVATION_NAMES",
     "ACTION_NAMES",
@@ -278,15 +279,20 @@ def noise_sample(noise, steps: int = QuadrupedWalkEnv.MAX_STEPS, seed: int = 0) 
         np.random.set_state(state)
 
 
-def plot_run(run: dict):
-    """The lesson's figure of one :func:`simulate` episode: the gait (height, pitch, speed, torques)."""
-    from ..viz.plots import plot_gait
+class QuadrupedLesson(WalkingLesson):
+    """Lesson 2's record: a :class:`~course_lib.lessons.walking.WalkingLesson` with the gait as
+    its figure."""
 
-    return plot_gait(run)
+    def plot_run(self, run: dict):
+        """The lesson's figure of one :meth:`simulate` episode: the gait (height, pitch, speed,
+        torques; :func:`~course_lib.viz.plots.plot_gait`)."""
+        from ..viz.plots import plot_gait
+
+        return plot_gait(run)
 
 
 #: Lesson 2's record.
-QUADRUPED = WalkingLesson(
+QUADRUPED = QuadrupedLesson(
     name="quadruped",
     title="Quadruped locomotion",
     env_id="course_lib/QuadrupedWalk-v0",
@@ -300,7 +306,6 @@ QUADRUPED = WalkingLesson(
         best_return=300.0,  # the current example's bar, on the best of them
         travel=2.0,  # m forward in 10 s, in every full episode
     ),
-    plot_run=plot_run,
     observation_names=OBSERVATION_NAMES,
     side_angle="roll",
     training_minutes=(46, 121),
@@ -318,11 +323,12 @@ QUADRUPED = WalkingLesson(
     ),
 )
 LESSON_RECORDS = (QUADRUPED,)
-#: The record's work, bound to :data:`QUADRUPED` (:class:`~course_lib.lessons.walking.WalkingLesson`):
-#: ``make_env`` (the lesson's env), ``simulate`` (one recorded greedy episode), ``evaluate`` (the
-#: record's ``check``: its bar), ``trajectory_of``, ``push_test`` and ``reward_comparison``; and
-#: one greedy episode with its viewer trajectory, ``(run, trajectory)``, and its 3-D replay framed
-#: as the record says: ``record_episode`` and ``show_3d``, the record's ``recording`` and ``show_3d``.
+#: The record's work, bound to :data:`QUADRUPED` (:class:`QuadrupedLesson`): ``make_env`` (the
+#: lesson's env), ``simulate`` (one recorded greedy episode), ``evaluate`` (the record's
+#: ``check``: its bar), ``trajectory_of``, ``plot_run`` (the gait), ``push_test`` and
+#: ``reward_comparison``; and one greedy episode with its viewer trajectory, ``(run,
+#: trajectory)``, and its 3-D replay framed as the record says: ``record_episode`` and
+#: ``show_3d``, the record's ``recording`` and ``show_3d``.
 make_env, simulate, evaluate, trajectory_of = QUADRUPED.make_env, QUADRUPED.simulate, QUADRUPED.check, QUADRUPED.trajectory_of
-push_test, reward_comparison = QUADRUPED.push_test, QUADRUPED.reward_comparison
+plot_run, push_test, reward_comparison = QUADRUPED.plot_run, QUADRUPED.push_test, QUADRUPED.reward_comparison
 record_episode, show_3d = QUADRUPED.recording, QUADRUPED.show_3d

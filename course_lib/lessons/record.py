@@ -5,21 +5,24 @@ its end and lists them in ``LESSON_RECORDS``; :mod:`course_lib.lessons` collects
 the README table, the benchmarks, the tests and the notebooks read the record and call through
 it (``lesson.make_env()``, ``lesson.evaluate(agent)``, ``lesson.simulate(agent)``,
 ``lesson.plot_run(run)``, ``lesson.recording(agent)`` and ``lesson.show_3d(model, trajectory)``),
-so a new lesson needs no list edited anywhere else, and no figure or view of its own: a record
-without ``plot_run`` draws the reward and its terms (:func:`~course_lib.viz.plots.plot_reward_sum`),
-and one without ``trajectory_of`` replays the recorded ``qpos`` in 3-D.
+so a new lesson needs no list edited anywhere else, and no figure or view of its own: a record of
+the plain :class:`Lesson` records its episodes with the course's one recorder, is judged on its
+bar's mean return, draws the reward and its terms (:func:`~course_lib.viz.plots.plot_reward_sum`)
+and replays the recorded ``qpos`` in 3-D. A lesson whose work is its own is a subclass of
+:class:`Lesson` in its module that overrides those methods.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import gymnasium as gym
+import numpy as np
 
 from ..envs import entry_point_of  # a record's entry_point: how the env's registration names its class
+from . import generic
 
-__all__ = ["Bar", "Lesson", "RewardSumFigure", "WALKING_BAR", "entry_point_of"]
+__all__ = ["Bar", "Lesson", "WALKING_BAR", "entry_point_of"]
 
 
 def _words(value):
@@ -60,77 +63,38 @@ WALKING_BAR = (
 )
 
 
-class RewardSumFigure:
-    """The figure of a record that has none of its own: ``plot_reward_sum(run, terms)``, the reward
-    of the episode and its signed terms per step and summed (:func:`course_lib.viz.plots.plot_reward_sum`)."""
-
-    def __init__(self, terms: tuple[str, ...]):
-        self.terms = tuple(terms)
-
-    def __call__(self, run: dict):
-        from ..viz.plots import plot_reward_sum
-
-        return plot_reward_sum(run, self.terms)
-
-    def __eq__(self, other) -> bool:
-        return isinstance(other, RewardSumFigure) and other.terms == self.terms
-
-    def __hash__(self) -> int:
-        return hash(self.terms)
-
-    def __repr__(self) -> str:
-        return f"RewardSumFigure({self.terms!r})"
-
-
-class _PlotRun:
-    """The record's ``plot_run`` field: the function the record was given, or, where it was given
-    none (``None``, the default), a :class:`RewardSumFigure` of the record's ``reward_terms``.
-
-    Either way ``lesson.plot_run(run)`` draws the figure of a recorded episode. A
-    :class:`RewardSumFigure` given back (as ``dataclasses.replace`` does) is stored as ``None``,
-    so that the fallback always follows the record's own ``reward_terms``; a value that is
-    neither ``None`` nor callable raises ``TypeError``.
-    """
-
-    def __set_name__(self, owner, name: str):
-        self._slot = f"_{name}"
-
-    def __get__(self, record, owner=None):
-        if record is None:
-            return None  # the dataclass field's default
-        own = record.__dict__.get(self._slot)
-        return own if own is not None else RewardSumFigure(record.reward_terms)
-
-    def __set__(self, record, value):
-        if value is not None and not callable(value):
-            raise TypeError(f"plot_run must be a function of a recorded episode, or None, not {type(value).__name__}.")
-        record.__dict__[self._slot] = None if isinstance(value, RewardSumFigure) else value
-
-
 @dataclass(frozen=True, kw_only=True)
 class Lesson:
-    """One lesson: its env, agent, shipped weights, bar, names and views.
+    """One lesson: its env, agent, shipped weights, bar, names and views (the fields: the record's
+    data), and the lesson's work (the methods, done from that data).
 
-    The functions are the lesson module's own, where it has them (a walking lesson's are its
-    record's methods: :class:`~course_lib.lessons.walking.WalkingLesson`):
+    The methods here do every lesson's work the course's way; a lesson whose work is its own is a
+    small subclass of :class:`Lesson`, declared in its lesson module, that overrides them
+    (:class:`~course_lib.lessons.walking.WalkingLesson` for the walking robots,
+    ``ball_balance.BallBalanceLesson``, ``watertank.WaterTankLesson``):
 
-    * ``check(agent, episodes, seed, stop_early=False, **kwargs) -> dict``: the bar (a report
-      with a boolean ``passed``; ``stop_early`` ends it at the first failure, for checks during
-      training); call it as :meth:`evaluate`. A record given none is judged on its bar's
-      ``mean_return`` (and ``max_falls``) by :func:`~course_lib.lessons.generic.return_check`;
-    * ``simulate(agent, env=None, seed=0, ...) -> dict``: one recorded greedy episode (a MuJoCo
-      lesson's also takes ``record_qpos=True``: MuJoCo's ``qpos`` of every state, for the 3-D
-      views); a record given none records it with
-      :func:`~course_lib.lessons.generic.record_episode`, whose options it then takes;
-    * ``trajectory_of(run, model)``: the 3-D viewers' trajectory of such an episode (recorded with
-      ``record_qpos=True``); a record given none builds it with
+    * :meth:`check` ``(agent, episodes=None, seed=0, stop_early=False, **options) -> dict``: the
+      bar, a report with a boolean ``passed`` (``stop_early`` ends it at the first failure, for
+      checks during training; a subclass's check may take options of its own); call it as
+      :meth:`evaluate`. Here: the bar's ``mean_return`` over its resets, and at most its
+      ``max_falls`` episodes ended by the env;
+    * :meth:`simulate` ``(agent, env=None, seed=0, **options) -> dict``: one recorded greedy
+      episode (a MuJoCo lesson's also takes ``record_qpos=True``: MuJoCo's ``qpos`` of every
+      state, for the 3-D views). Here: :func:`~course_lib.lessons.generic.record_episode` of the
+      record, whose options it takes; a subclass records its own series with it;
+    * :meth:`trajectory_of` ``(run, model)``: the 3-D viewers' trajectory of such an episode
+      (recorded with ``record_qpos=True``). Here:
       :func:`~course_lib.lessons.generic.trajectory_of`, the states' ``qpos`` and the series of
       the record's observations, actions and reward terms;
-    * ``plot_run(run)``: the figure of such an episode; optional: a record given none (``None``)
-      draws ``plot_reward_sum(run, reward_terms)``, the reward and its signed terms over time
-      (:class:`RewardSumFigure`), and ``lesson.plot_run(run)`` works for every record;
-    * ``baseline(steps) -> (config, TrainingOptions)``: ES-RL lessons, plain TD3 with the same
-      networks for ``steps`` env steps (``python -m course_lib baseline``).
+    * :meth:`plot_run` ``(run)``: the figure of such an episode. Here: ``plot_reward_sum(run,
+      reward_terms)``, the reward and its signed terms over time;
+    * :attr:`baseline`: ``None`` here; an ES-RL lesson's subclass defines the method
+      ``baseline(steps) -> (config, TrainingOptions)``, plain TD3 with the same networks for
+      ``steps`` env steps (``python -m course_lib baseline``).
+
+    Records are frozen and equal where their class and data are; ``dataclasses.replace(record,
+    ...)`` gives a record of the same class, whose methods work from the new data. A subclass
+    that adds no field needs no ``@dataclass`` of its own.
     """
 
     name: str
@@ -142,17 +106,12 @@ class Lesson:
     pretrained: str  # the shipped agent's name in pretrained/manifest.json
     notebook: str
     bar: Bar
-    check: Callable | None = None  # None: the mean-return bar (lessons.generic.return_check)
-    simulate: Callable | None = None  # None: one recorded greedy episode (lessons.generic.record_episode)
-    trajectory_of: Callable | None = None  # None: the run's qpos and series (lessons.generic.trajectory_of)
     observation_names: tuple[str, ...]
     action_names: tuple[str, ...]
     reward_terms: tuple[str, ...]  # the keys of the reward terms in ``info`` (they sum to the reward)
     training_minutes: tuple[float, float]  # training the agent on 2 CPU cores: typical, worst case
-    plot_run: Callable | None = _PlotRun()  # the figure of a run; None (the default): RewardSumFigure(reward_terms)
     training_kind: str = "sb3"  # "sb3": one SB3 off-policy agent (train); "es": the ES-RL loop (train_es)
     original_reward: dict | None = None  # env keywords that give the original example's reward, where the course adds terms
-    baseline: Callable | None = None
     view: dict | None = None  # how the 3-D view frames the robot (MeshcatScene.frame_camera's keywords); None: the whole robot
     plots: dict | None = None  # the recording's key plots, {title: [series, ...]} (rerun's layout)
     track: str | None = None  # the body the recording's 3-D camera follows (walking robots)
@@ -160,6 +119,10 @@ class Lesson:
     published: bool = True  # a pretrained agent that passes the bar ships in pretrained/
     config: str | None = None  # its block in configs/<algorithm>.yaml, where not the env id's
     stages: tuple | None = None  # the training recipe (Stage, ...); None: one stage, from scratch to the config's stop
+
+    #: The plain-TD3 baseline of an ES-RL lesson, a method ``baseline(steps) -> (config,
+    #: TrainingOptions)`` in its subclass; ``None``: the lesson has none.
+    baseline = None
 
     @property
     def recipe(self) -> tuple:
@@ -186,14 +149,6 @@ class Lesson:
 
         return train_recipe(self, seed=seed, run_dir=run_dir, **kwargs)
 
-    def __post_init__(self):
-        from .generic import LessonDefault, record_episode, return_check, trajectory_of
-
-        for name, default in (("check", return_check), ("simulate", record_episode), ("trajectory_of", trajectory_of)):
-            own = getattr(self, name)
-            if own is None or isinstance(own, LessonDefault):  # a default, bound to this record (also after replace)
-                object.__setattr__(self, name, LessonDefault(default if own is None else own.function, self))
-
     @property
     def config_key(self) -> str:
         """The key of this lesson's block in ``configs/<algorithm>.yaml``: ``config``, else the env id."""
@@ -216,13 +171,66 @@ class Lesson:
 
     def evaluate(self, agent, episodes: int | None = None, seed: int = 0, **kwargs) -> dict:
         """The lesson's bar for ``agent`` (a dict with a boolean ``passed``), over the bar's episodes
-        unless ``episodes`` is given."""
+        unless ``episodes`` is given: :meth:`check` (``kwargs``: its options)."""
         return self.check(agent, episodes=self.bar.episodes if episodes is None else episodes, seed=seed, **kwargs)
 
+    def check(self, agent, episodes: int | None = None, seed: int = 0, stop_early: bool = False) -> dict:
+        """The bar of a lesson with a mean-return threshold: over ``episodes`` greedy episodes (the
+        bar's unless given; resets ``seed, seed + 1, ...`` of one :meth:`make_env` env, recorded by
+        :meth:`simulate`) the mean return is at least ``bar["mean_return"]`` and at most
+        ``bar["max_falls"]`` (0 where the bar has none) episodes end by the env's termination.
+        ``stop_early``: stop at the first fall past that number. The report: ``passed``,
+        ``episodes`` (those run), ``falls``, ``mean_return``, ``min_return`` and ``returns``. A bar
+        without ``mean_return`` is a ``ValueError``: such a lesson overrides this method."""
+        thresholds = self.bar.thresholds
+        if "mean_return" not in thresholds:
+            raise ValueError(f"Lesson {self.name!r}: a bar without a check of its own needs a 'mean_return' threshold.")
+        episodes = self.bar.episodes if episodes is None else episodes
+        max_falls = int(thresholds.get("max_falls", 0))
+        env = self.make_env()
+        runs = []
+        try:
+            for i in range(episodes):
+                runs.append(self.simulate(agent, env=env, seed=seed + i))
+                if stop_early and sum(r["fell"] for r in runs) > max_falls:
+                    break
+        finally:
+            env.close()
+        returns = [r["return"] for r in runs]
+        falls = sum(r["fell"] for r in runs)
+        return {
+            "passed": bool(float(np.mean(returns)) >= float(thresholds["mean_return"]) and falls <= max_falls),
+            "episodes": len(runs),
+            "falls": int(falls),
+            "mean_return": float(np.mean(returns)),
+            "min_return": float(min(returns)),
+            "returns": returns,
+        }
+
+    def simulate(self, agent, env: gym.Env | None = None, seed: int | None = 0, **options) -> dict:
+        """One greedy episode of ``agent``, reset by ``seed``, on ``env`` (or on a :meth:`make_env`
+        env, closed after): :func:`~course_lib.lessons.generic.record_episode` of the record (see
+        it for the keys and the ``options``: ``record_qpos``, ``action_noise``, ``on_state``,
+        ``options``, ``state_info``, ``step_info``)."""
+        return generic.record_episode(self, agent, env, seed, **options)
+
+    def trajectory_of(self, run: dict, model):
+        """The 3-D viewers' trajectory of a ``simulate(..., record_qpos=True)`` run on the MuJoCo
+        ``model``: :func:`~course_lib.lessons.generic.trajectory_of` of the record (the states'
+        ``qpos`` and the series of the record's observations, actions and reward terms)."""
+        return generic.trajectory_of(self, run, model)
+
+    def plot_run(self, run: dict):
+        """The figure of a recorded episode: the reward of the episode and its signed terms (the
+        record's ``reward_terms``) per step and summed (:func:`course_lib.viz.plots.plot_reward_sum`)."""
+        from ..viz.plots import plot_reward_sum
+
+        return plot_reward_sum(run, self.reward_terms)
+
     def recording(self, agent, env: gym.Env | None = None, seed: int | None = 0, **kwargs) -> tuple:
-        """One greedy episode for the 3-D viewers: ``(run, trajectory)``, the :attr:`simulate` run
+        """One greedy episode for the 3-D viewers: ``(run, trajectory)``, the :meth:`simulate` run
         with its ``qpos`` (``record_qpos=True``; ``kwargs``: the simulate's other options) and
-        :attr:`trajectory_of` it, ready for :meth:`show_3d` and ``log_episode(model, trajectory,
+        :meth:`trajectory_of` it, ready for :meth:`show_3d` and ``log_episode(model, trajectory,
         path)``. Runs on ``env``, or on :meth:`make_env`'s, closed after."""
         own = env is None
         env = self.make_env() if own else env

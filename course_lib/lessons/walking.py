@@ -5,8 +5,7 @@ bar, the 3-D trajectory, the push test and the comparison of rewards."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass, fields
-from types import MethodType
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -20,8 +19,6 @@ __all__ = ["WalkingLesson"]
 _TORSO = "torso"
 #: The walking runs' torso series, recorded from ``info`` once per state: ``{key: info key}``.
 _TORSO_INFO = {"torso_position": "torso_position", "torso_rpy": "torso_orientation_rpy"}
-#: The record's functions that are its methods where it is given none of its own.
-_OWN_WORK = ("check", "simulate", "trajectory_of")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -35,11 +32,12 @@ class WalkingLesson(Lesson):
     ``ORIGINAL_REWARD_KWARGS``) and ``plots``: the torso's height, its pitch and ``side_angle``,
     and the forward velocity. ``track`` is the torso.
 
-    Its ``check``, ``simulate`` and ``trajectory_of`` are its methods below, bound to the record,
-    unless it is given functions of its own; a record's own method that ``dataclasses.replace``
-    hands on is bound to the new record. Records are equal where their data is (a field that
-    holds the record's own method counts as the method), as a ``dataclasses.replace`` copy and
-    its record are.
+    Its work, done from the record's data: :meth:`simulate` (the recorded episode with the
+    torso's series, the original's rewards and the travel), :meth:`check` (the walking bar, with
+    and without the action noise) and :meth:`trajectory_of` (with the torso's series and path),
+    which override :class:`~course_lib.lessons.Lesson`'s, and the walking lessons' own
+    :meth:`push_test` and :meth:`reward_comparison`. A walking lesson with a figure or a
+    baseline of its own is a subclass of this one, in its lesson module.
     """
 
     env_class: type  # the env: a LeggedRobotEnv subclass, registered under env_id
@@ -67,24 +65,6 @@ class WalkingLesson(Lesson):
         for name, value in from_env.items():
             if getattr(self, name) is None:
                 object.__setattr__(self, name, value)
-        for name in _OWN_WORK:
-            method, given = getattr(type(self), name), getattr(self, name)
-            if given is None or getattr(given, "__func__", None) is method:
-                object.__setattr__(self, name, MethodType(method, self))
-        super().__post_init__()
-
-    def _data(self) -> tuple:
-        """The compared fields' values, the record's own methods as their functions."""
-        values = (getattr(self, f.name) for f in fields(self) if f.compare)
-        return tuple(v.__func__ if getattr(v, "__self__", None) is self else v for v in values)
-
-    def __eq__(self, other) -> bool:
-        if other.__class__ is not self.__class__:
-            return NotImplemented
-        return self._data() == other._data()
-
-    def __hash__(self) -> int:
-        return hash(self._data())
 
     def simulate(
         self, agent, env=None, seed: int | None = 0, record_qpos: bool = False, action_noise: float = 0.0, on_state=None
@@ -105,11 +85,11 @@ class WalkingLesson(Lesson):
         return run
 
     def check(
-        self, agent, episodes: int | None = None, seed: int = 0, action_noise: float | None = None, stop_early: bool = False
+        self, agent, episodes: int | None = None, seed: int = 0, stop_early: bool = False, action_noise: float | None = None
     ) -> dict:
         """The walking bar (:data:`~course_lib.lessons.WALKING_BAR`, the thresholds of the
         record's ``bar``; call it as ``lesson.evaluate``) over ``episodes`` random resets (the
-        bar's unless given; seeds ``seed, seed + 1, ...``) of :attr:`simulate`'s episodes on one
+        bar's unless given; seeds ``seed, seed + 1, ...``) of :meth:`simulate`'s episodes on one
         :meth:`make_env` env, counted with the original's reward terms
         (:func:`~course_lib.lessons.common.walking_report`), and again on the same resets with a
         relative action noise of ``action_noise`` (the bar's unless given; ``report["noisy"]``; 0
@@ -153,7 +133,7 @@ class WalkingLesson(Lesson):
         """Push the walking robot sideways and count how often it keeps walking.
 
         For each force in ``forces`` (N, along +y, the robot's left), ``episodes`` greedy
-        episodes on one :meth:`make_env` env, recorded by :attr:`simulate` with the per-state
+        episodes on one :meth:`make_env` env, recorded by :meth:`simulate` with the per-state
         hook ``on_state`` that pushes (reset seeds ``seed, seed + 1, ...``): ``duration`` s after
         ``at`` s the force acts on the torso's centre of mass (MuJoCo's ``data.xfrc_applied``),
         then stops. Returns ``{"force_N": [...], "kept_walking": [[bool, ...], ...],
@@ -204,7 +184,7 @@ class WalkingLesson(Lesson):
     def reward_comparison(self, agents: dict, episodes: int = 10, seed: int = 0, gamma: float = 0.99) -> dict:
         """Score each agent of ``{label: agent}`` under the original's reward and the course's.
 
-        The same ``episodes`` greedy episodes each (:attr:`simulate` on one :meth:`make_env` env,
+        The same ``episodes`` greedy episodes each (:meth:`simulate` on one :meth:`make_env` env,
         reset seeds ``seed, seed + 1, ...``); for each agent: ``falls``, ``episodes``,
         ``speed_m_s`` (mean over the episodes that run their full time, NaN where none does),
         ``original_return`` and ``course_return`` (means of the two returns), and

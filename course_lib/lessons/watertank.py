@@ -14,6 +14,7 @@ from .record import Bar, Lesson, entry_point_of
 
 __all__ = [
     "WATERTANK",
+    "WaterTankLesson",
     "LESSON_RECORDS",
     "OBSERVATION_NAMES",
     "make_env",
@@ -33,55 +34,6 @@ OBSERVATION_NAMES = ("ref", "ref_prev1", "ref_prev2", "ref_prev3", "ref_prev4", 
 def make_env(**kwargs) -> gym.Env:
     """The lesson's env, ``gym.make(WATERTANK.env_id, **kwargs)``."""
     return gym.make(WATERTANK.env_id, **kwargs)
-
-
-def simulate(agent, env: gym.Env | None = None, seed: int | None = 0, deterministic: bool = True) -> dict:
-    """One closed-loop episode; returns arrays ``t``, ``h`` (level), ``v`` (voltage), ``reward``,
-    each of the env's ``REWARD_TERMS`` (its one term, ``reward_penalty``: the reward itself),
-    ``xmin``, ``xmax``, ``return`` and the requirement ``metrics`` (a dict). ``t`` and ``h`` hold
-    one entry per state (the reset's first), the others one per step.
-
-    ``agent`` is anything with SB3's ``predict(obs, deterministic=...)``.
-    """
-    env = env or make_env()
-    act = lambda obs: agent.predict(obs, deterministic=deterministic)[0]  # noqa: E731
-    ep = run_episode(act, env, seed=seed, record=("reward", "info"))
-    t, h, r = [i["t"] for i in ep.infos], [i["h"] for i in ep.infos], ep.rewards
-    v = [i["voltage"] for i in ep.infos[1:]]
-    lo, hi = [i.get("xmin", -np.inf) for i in ep.infos[1:]], [i.get("xmax", np.inf) for i in ep.infos[1:]]
-    terms = {term: [i[term] for i in ep.infos[1:]] for term in env.unwrapped.REWARD_TERMS}
-    spec = watertank_requirement(env.unwrapped.h0, env.unwrapped.hf)
-    t_arr, h_arr = np.array(t), np.array(h)
-    return {
-        "t": t_arr,
-        "h": h_arr,
-        "v": np.array(v),
-        "reward": np.array(r, dtype=float),
-        **{term: np.array(values, dtype=float) for term, values in terms.items()},
-        "xmin": np.array(lo),
-        "xmax": np.array(hi),
-        "return": float(np.sum(r)),
-        "metrics": spec.metrics(t_arr[1:], h_arr[1:]).as_dict(),  # samples after each step
-    }
-
-
-def evaluate(agent, episodes: int | None = None, seed: int = 0, stop_early: bool = False) -> dict:
-    """The bar of :data:`WATERTANK`: in each of ``episodes`` greedy episodes (the bar's unless
-    given) the step response meets the requirement (:func:`watertank_requirement`).
-    ``stop_early``: stop at the first that does not."""
-    episodes = WATERTANK.bar.episodes if episodes is None else episodes
-    runs = []
-    for i in range(episodes):
-        runs.append(simulate(agent, seed=seed + i))
-        if stop_early and not runs[-1]["metrics"]["meets_requirement"]:
-            break
-    passed = all(run["metrics"]["meets_requirement"] for run in runs)
-    return {
-        "passed": bool(passed),
-        "episodes": len(runs),
-        "returns": [run["return"] for run in runs],
-        "metrics": runs[0]["metrics"],
-    }
 
 
 def steady_state_voltage(h: float, p=TankParameters) -> float:
@@ -122,17 +74,75 @@ def format_metrics(metrics: dict) -> str:
     )
 
 
-def plot_run(run: dict):
-    """The lesson's figure of one :func:`simulate` episode: the step response in its band."""
-    from ..envs.water_tank import watertank_requirement
-    from ..viz.plots import plot_step_response
+class WaterTankLesson(Lesson):
+    """Lesson 4's record, :data:`WATERTANK`: a :class:`~course_lib.lessons.Lesson` whose episode
+    is a step response with its requirement metrics (:meth:`simulate`), whose bar is that
+    requirement (:meth:`check`) and whose figure is the response in its band (:meth:`plot_run`)."""
 
-    return plot_step_response(run, watertank_requirement())
+    def simulate(self, agent, env: gym.Env | None = None, seed: int | None = 0, deterministic: bool = True) -> dict:
+        """One closed-loop episode; returns arrays ``t``, ``h`` (level), ``v`` (voltage),
+        ``reward``, each of the env's ``REWARD_TERMS`` (its one term, ``reward_penalty``: the
+        reward itself), ``xmin``, ``xmax``, ``return`` and the requirement ``metrics`` (a dict).
+        ``t`` and ``h`` hold one entry per state (the reset's first), the others one per step. On
+        ``env``, or on a new :meth:`make_env` env, closed after.
+
+        ``agent`` is anything with SB3's ``predict(obs, deterministic=...)``.
+        """
+        own = env is None
+        env = self.make_env() if own else env
+        try:
+            act = lambda obs: agent.predict(obs, deterministic=deterministic)[0]  # noqa: E731
+            ep = run_episode(act, env, seed=seed, record=("reward", "info"))
+            u = env.unwrapped
+        finally:
+            if own:
+                env.close()
+        t, h, r = [i["t"] for i in ep.infos], [i["h"] for i in ep.infos], ep.rewards
+        v = [i["voltage"] for i in ep.infos[1:]]
+        lo, hi = [i.get("xmin", -np.inf) for i in ep.infos[1:]], [i.get("xmax", np.inf) for i in ep.infos[1:]]
+        terms = {term: [i[term] for i in ep.infos[1:]] for term in u.REWARD_TERMS}
+        spec = watertank_requirement(u.h0, u.hf)
+        t_arr, h_arr = np.array(t), np.array(h)
+        return {
+            "t": t_arr,
+            "h": h_arr,
+            "v": np.array(v),
+            "reward": np.array(r, dtype=float),
+            **{term: np.array(values, dtype=float) for term, values in terms.items()},
+            "xmin": np.array(lo),
+            "xmax": np.array(hi),
+            "return": float(np.sum(r)),
+            "metrics": spec.metrics(t_arr[1:], h_arr[1:]).as_dict(),  # samples after each step
+        }
+
+    def check(self, agent, episodes: int | None = None, seed: int = 0, stop_early: bool = False) -> dict:
+        """The bar of :data:`WATERTANK`: in each of ``episodes`` greedy episodes (the bar's unless
+        given; resets ``seed, seed + 1, ...``) the step response meets the requirement
+        (:func:`watertank_requirement`). ``stop_early``: stop at the first that does not."""
+        episodes = self.bar.episodes if episodes is None else episodes
+        runs = []
+        for i in range(episodes):
+            runs.append(self.simulate(agent, seed=seed + i))
+            if stop_early and not runs[-1]["metrics"]["meets_requirement"]:
+                break
+        passed = all(run["metrics"]["meets_requirement"] for run in runs)
+        return {
+            "passed": bool(passed),
+            "episodes": len(runs),
+            "returns": [run["return"] for run in runs],
+            "metrics": runs[0]["metrics"],
+        }
+
+    def plot_run(self, run: dict):
+        """The lesson's figure of one :meth:`simulate` episode: the step response in its band."""
+        from ..viz.plots import plot_step_response
+
+        return plot_step_response(run, watertank_requirement())
 
 
 #: Lesson 4's record. The bar is the requirement itself: its thresholds are the fields of
 #: :func:`watertank_requirement`.
-WATERTANK = Lesson(
+WATERTANK = WaterTankLesson(
     name="watertank",
     title="Reward generation for a water tank",
     env_id="course_lib/WaterTank-v0",
@@ -148,9 +158,6 @@ WATERTANK = Lesson(
         episodes=1,
         thresholds=dataclasses.asdict(watertank_requirement()),
     ),
-    check=evaluate,
-    simulate=simulate,
-    plot_run=plot_run,
     observation_names=OBSERVATION_NAMES,
     action_names=("voltage",),
     reward_terms=WaterTankEnv.REWARD_TERMS,  # reward_penalty, the generated reward (<= 0): outside the requirement's band
@@ -158,3 +165,7 @@ WATERTANK = Lesson(
     stages=(Stage("td3", "TD3 from scratch on the generated reward, to the config's stop value", minutes=(1, 5)),),
 )
 LESSON_RECORDS = (WATERTANK,)
+#: The record's work, bound to :data:`WATERTANK`: ``simulate`` (one closed-loop step response with
+#: its metrics), ``evaluate`` (the record's ``check``: the requirement) and ``plot_run`` (the
+#: response in its band).
+simulate, evaluate, plot_run = WATERTANK.simulate, WATERTANK.check, WATERTANK.plot_run
