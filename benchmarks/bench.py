@@ -1,16 +1,22 @@
-"""Speed report of every lesson: environment steps and training steps per second.
+"""Speed report of every lesson: environment steps, training steps, gradient updates and recipes.
 
 The command line of the benchmark: for each lesson in :data:`course_lib.lessons.LESSONS` it
 measures, in one run, the environment steps per second (beside the raw simulation of the same
 model), the training steps per second of the course's agent (beside stock SB3, and at one and two
 torch threads) and an ES-TD3 generation; ``benchmarks/measure.py`` says what is measured and how,
-``benchmarks/report.py`` how it is written.
+``benchmarks/report.py`` how it is written. Then it prints the update table of ``updates.py``
+(each lesson's update against a plain PyTorch one and the FLOP limit, its split, and one against
+two threads) and the recipe-time comparison of ``recipes.py`` (every stage on a fixed budget, in a
+checkout of ``--baseline``, by default :data:`recipes.RECIPE_BASELINE`, and in this one).
 
-It writes ``benchmarks/README.md`` (or ``--output``), keeping the sections after ``## Results``
-that other scripts wrote there, and prints the results. Run it from the repository root::
+It writes its results section into ``benchmarks/README.md`` (or ``--output``), keeping the
+sections after ``## Results`` that other scripts wrote there (the update and recipe sections,
+written by ``updates.py --output`` and ``recipes.py --output`` with their notes), and prints
+everything. Run it from the repository root::
 
-    python benchmarks/bench.py                                # full run, 4-9 minutes
-    python benchmarks/bench.py --quick --output bench_quick.md  # smoke run, under 20 s
+    python benchmarks/bench.py                                # full run, 20-30 minutes
+    python benchmarks/bench.py --no-recipes                   # without the recipes, 6-11 minutes
+    python benchmarks/bench.py --quick --output bench_quick.md  # smoke run, 3-4 minutes (recipes on a sixth of their budget)
     python benchmarks/bench.py --env-only                      # environment steps only, about a minute
 
 These are reports, not tests: nothing is asserted about the speeds.
@@ -31,7 +37,12 @@ os.environ.pop("COURSE_SHORT", None)
 
 import torch  # noqa: E402
 from measure import ENV_ONLY, FULL, QUICK, environment_rates, es_timings, log, training_rates  # noqa: E402
+from recipes import RECIPE_BASELINE, compare  # noqa: E402
 from report import env_only_measured, env_section, full_report, replace_env_section, results_section  # noqa: E402
+from updates import FULL as UPDATES_FULL  # noqa: E402
+from updates import QUICK as UPDATES_QUICK  # noqa: E402
+from updates import measure_lesson  # noqa: E402
+from updates import report as update_report  # noqa: E402
 
 from course_lib.lessons import LESSONS  # noqa: E402
 
@@ -48,6 +59,14 @@ def parse_args(argv=None) -> argparse.Namespace:
         help="only the environment steps: replace that section (and the introduction) of the report, keep the rest",
     )
     p.add_argument("--lessons", nargs="+", metavar="NAME", help="only these lessons (with --env-only; default: all)")
+    p.add_argument(
+        "--baseline",
+        default=RECIPE_BASELINE,
+        metavar="REV",
+        help=f"the commit the recipe times are compared with (default {RECIPE_BASELINE})",
+    )
+    p.add_argument("--threads", type=int, default=1, help="torch threads of this checkout's recipe runs (default 1)")
+    p.add_argument("--no-recipes", action="store_true", help="leave out the recipe-time comparison")
     return p.parse_args(argv)
 
 
@@ -90,6 +109,15 @@ def main(argv=None) -> int:
     args.output.write_text(full_report(section, old))
     print(section)
     log(f"wrote {args.output}")
+    update_budget = UPDATES_QUICK if args.quick else UPDATES_FULL
+    update_start, updates = time.perf_counter(), []
+    for lesson in LESSONS.values():
+        log(f"{lesson.name}: gradient updates ...")
+        updates.append(measure_lesson(lesson, update_budget))
+    print(update_report(updates, update_budget, time.perf_counter() - update_start))
+    if not args.no_recipes:
+        log(f"recipes: every stage at {args.baseline} and here, alternating ...")
+        print(compare(args.baseline, quick=args.quick, threads=args.threads))
     return 0
 
 

@@ -7,14 +7,17 @@ generations for the evolution strategy's), in a fresh process, once in a checkou
 baseline commit (``git worktree``, removed afterwards) and once in this one, one after the other,
 ``--repeats`` times; the table has the fastest wall time of each side and their ratio. The stop
 rules stay as the stage has them (a stage whose stop criterion is met inside the budget runs its
-bar checks, as the recipe does). Both sides use the config's defaults (worker processes, one
-torch thread).
+bar checks, as the recipe does). Both sides use the config's defaults (worker processes) at one
+torch thread, unless ``--threads N`` runs this checkout's commands at ``N``: two threads change the
+last digits of some lessons' updates (``updates.py``'s thread table says which), so a stage's
+numbers, and where it stops, may differ between the sides.
 
 Run it from the repository root::
 
     python benchmarks/recipes.py --baseline c33be56            # about 10-15 minutes
+    python benchmarks/recipes.py --baseline c33be56 --threads 2
     python benchmarks/recipes.py --baseline c33be56 --quick    # smoke run, 2-3 minutes
-    python benchmarks/recipes.py --lessons water_tank --repeats 3
+    python benchmarks/recipes.py --baseline c33be56 --lessons watertank --repeats 3
 
 It prints the table and, with ``--output``, writes it into that markdown file under
 ``## Recipe time, side by side`` (replacing that section). A report, not a test: nothing is
@@ -55,6 +58,9 @@ BUDGETS = {
 }
 QUICK_BUDGETS = {name: tuple(max(1, b // 6) if b > 2 else 1 for b in budgets) for name, budgets in BUDGETS.items()}
 SECTION = "## Recipe time, side by side"
+#: The course before the training-speed work (its ES loop evaluating, then learning; the
+#: gradient threshold one tensor at a time): ``bench.py``'s default baseline.
+RECIPE_BASELINE = "c33be56"
 
 
 def parse_args(argv=None) -> argparse.Namespace:
@@ -64,22 +70,31 @@ def parse_args(argv=None) -> argparse.Namespace:
     p.add_argument("--repeats", type=int, default=1, help="runs of each stage on each side; the fastest counts (default 1)")
     p.add_argument("--quick", action="store_true", help="a sixth of the budget (a smoke run)")
     p.add_argument("--output", type=pathlib.Path, help="markdown file to write the section into")
+    p.add_argument(
+        "--threads",
+        type=int,
+        default=1,
+        help="torch threads of this checkout's runs (the stage commands' --threads; default 1); the baseline runs at 1",
+    )
     args = p.parse_args(argv)
     if args.repeats < 1:
         p.error("--repeats must be at least 1")
+    if args.threads < 1:
+        p.error("--threads must be at least 1")
     return args
 
 
-def stage_argv(lesson, n: int, budget: int, run_dir: pathlib.Path) -> list[str]:
-    """Stage ``n``'s own command with the budget and a fresh run directory, as an argv list."""
+def stage_argv(lesson, n: int, budget: int, run_dir: pathlib.Path, threads: int = 1) -> list[str]:
+    """Stage ``n``'s own command with the budget, a fresh run directory and ``--threads``, as an argv list."""
     words = shlex.split(lesson.stage_command(n))
     assert words[:3] == ["python", "-m", "course_lib"], words
-    return [sys.executable, *words[1:], "--max-episodes", str(budget), "--no-progress", "--overwrite", "--run-dir", str(run_dir)]
+    budget_words = ["--max-episodes", str(budget), "--no-progress", "--overwrite", "--run-dir", str(run_dir)]
+    return [sys.executable, *words[1:], *budget_words, "--threads", str(threads)]
 
 
 def time_stage(checkout: pathlib.Path, argv: list[str], log: pathlib.Path) -> float:
     """Wall time (s) of one stage command run in ``checkout`` (its ``course_lib`` first on the path)."""
-    env = {**os.environ, "PYTHONPATH": str(checkout), "COURSE_TORCH_THREADS": os.environ.get("COURSE_TORCH_THREADS", "1")}
+    env = {**os.environ, "PYTHONPATH": str(checkout)}
     start = time.perf_counter()
     with open(log, "w") as out:
         done = subprocess.run(argv, cwd=checkout, env=env, stdout=out, stderr=subprocess.STDOUT)
@@ -89,17 +104,19 @@ def time_stage(checkout: pathlib.Path, argv: list[str], log: pathlib.Path) -> fl
     return elapsed
 
 
-def measure(baseline: pathlib.Path, names, budgets: dict, repeats: int, work: pathlib.Path) -> list[dict]:
-    """For each lesson and stage, the fastest wall time of the baseline checkout and of this one."""
+def measure(baseline: pathlib.Path, names, budgets: dict, repeats: int, work: pathlib.Path, threads: int = 1) -> list[dict]:
+    """For each lesson and stage, the fastest wall time of the baseline checkout (one torch
+    thread) and of this one (``threads``)."""
     rows = []
     for name in names:
         lesson = LESSONS[name]
         for n, budget in enumerate(budgets[name], start=1):
             times = {"baseline": [], "current": []}
             for r in range(repeats):
-                for side, checkout in (("baseline", baseline), ("current", ROOT)):
+                for side, checkout, side_threads in (("baseline", baseline, 1), ("current", ROOT, threads)):
                     run_dir = work / f"{name}_stage{n}_{side}"
-                    t = time_stage(checkout, stage_argv(lesson, n, budget, run_dir), work / f"{name}_stage{n}_{side}_{r}.log")
+                    argv = stage_argv(lesson, n, budget, run_dir, side_threads)
+                    t = time_stage(checkout, argv, work / f"{name}_stage{n}_{side}_{r}.log")
                     times[side].append(t)
                     print(f"{name} stage {n} ({budget}) {side}: {t:.1f} s", flush=True)
             rows.append(
@@ -116,13 +133,15 @@ def measure(baseline: pathlib.Path, names, budgets: dict, repeats: int, work: pa
     return rows
 
 
-def table(rows: list[dict], rev: str, head: str, repeats: int) -> str:
+def table(rows: list[dict], rev: str, head: str, repeats: int, threads: int = 1) -> str:
     """The markdown section: the machine, both commits, one row per stage."""
+    option = f" --threads {threads}" if threads != 1 else ""
     lines = [
         SECTION,
         "",
         f"Measured {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())} on {cpu_name()} ({os.cpu_count()} logical cores), "
-        f"`python benchmarks/recipes.py --baseline {rev}`: baseline `{rev}` against `{head}`, fastest of {repeats} "
+        f"`python benchmarks/recipes.py --baseline {rev}{option}`: baseline `{rev}` (1 torch thread) against `{head}` "
+        f"({threads} torch thread{'s' if threads != 1 else ''}), fastest of {repeats} "
         "alternating run(s) of each stage's own command with the budget below.",
         "",
         "| lesson | stage | budget | baseline (s) | this checkout (s) | speed-up |",
@@ -166,26 +185,31 @@ def git(*args: str) -> str:
     return subprocess.run(["git", *args], cwd=ROOT, check=True, capture_output=True, text=True).stdout.strip()
 
 
-def main(argv=None) -> int:
-    args = parse_args(argv)
+def compare(baseline: str, names=None, quick: bool = False, repeats: int = 1, threads: int = 1) -> str:
+    """The section: every stage of ``names`` (default: all) in a checkout of ``baseline`` (a git
+    revision) and in this one, alternating; ``SystemExit`` with a line for a revision that is not
+    a commit of this repository."""
     try:
-        rev = git("rev-parse", "--short", args.baseline)
+        rev = git("rev-parse", "--short", baseline)
     except subprocess.CalledProcessError:
-        raise SystemExit(
-            f"{args.baseline!r} is not a commit of this repository: give a git revision, e.g. --baseline HEAD~3."
-        ) from None
+        message = f"{baseline!r} is not a commit of this repository: give a git revision, e.g. --baseline HEAD~3."
+        raise SystemExit(message) from None
     head = git("rev-parse", "--short", "HEAD") + ("+changes" if git("status", "--porcelain", "--untracked-files=no") else "")
-    names = args.lessons or list(BUDGETS)
-    budgets = QUICK_BUDGETS if args.quick else BUDGETS
+    budgets = QUICK_BUDGETS if quick else BUDGETS
     with tempfile.TemporaryDirectory(prefix="recipes-bench-") as tmp:
         tmp = pathlib.Path(tmp)
-        baseline = tmp / "baseline"
-        git("worktree", "add", "--detach", str(baseline), rev)
+        checkout = tmp / "baseline"
+        git("worktree", "add", "--detach", str(checkout), rev)
         try:
-            rows = measure(baseline, names, budgets, args.repeats, tmp)
+            rows = measure(checkout, names or list(BUDGETS), budgets, repeats, tmp, threads)
         finally:
-            git("worktree", "remove", "--force", str(baseline))
-    section = table(rows, rev, head, args.repeats)
+            git("worktree", "remove", "--force", str(checkout))
+    return table(rows, rev, head, repeats, threads)
+
+
+def main(argv=None) -> int:
+    args = parse_args(argv)
+    section = compare(args.baseline, args.lessons, args.quick, args.repeats, args.threads)
     print(section)
     if args.output:
         write_section(args.output, section)

@@ -31,6 +31,7 @@ SUMMARY_COLUMNS = (
     "plain/limit",
 )
 SPLIT_COLUMNS = ("lesson", *PARTS, "instrumented ms")
+THREAD_COLUMNS = ("lesson", "algorithm", "1 thread ms", "2 threads ms", "1 thread / 2 threads", "same numbers at 2 threads")
 HEADING = "## Where an update's time goes"
 
 
@@ -71,6 +72,17 @@ def split_table(results: list[UpdateResult]) -> str:
     return markdown_table(SPLIT_COLUMNS, rows, [False] + [True] * (len(SPLIT_COLUMNS) - 1))
 
 
+def thread_table(results: list[UpdateResult]) -> str:
+    """Per lesson, the course's update at one and at two torch threads, and whether the two
+    compute the same parameters (``update_threads.thread_check``)."""
+    rows = [
+        [r.lesson, r.algorithm.upper(), f"{r.course_s * 1e3:.2f}", f"{r.course_2_threads_s * 1e3:.2f}"]
+        + [f"**{r.course_s / r.course_2_threads_s:.2f}**", str(r.same_at_2_threads)]
+        for r in results
+    ]
+    return markdown_table(THREAD_COLUMNS, rows, [False, False, True, True, True, False])
+
+
 def machine_line(budget: Budget, seconds: float) -> str:
     import stable_baselines3
 
@@ -98,7 +110,12 @@ rate torch's `addmm`/`mm` reach on it, forward and backward, in this run; *FLOP 
 at that rate. The split: milliseconds per update of the instrumented `agent.train(K)` (its
 fastest round) and the share of each part; each part without the timed parts it calls (the
 optimiser step without its hooks); *other* is the rest of `train`: loss and target arithmetic,
-target-policy noise, `.item()` and the logger."""
+target-policy noise, `.item()` and the logger.
+
+The threads: *1 thread* is the table's *course* column, *2 threads* the same `agent.train(K)`
+at two torch threads in the same rounds; *same numbers at 2 threads*: whether the same updates
+from the same state and random draws give every parameter the same bits at both thread counts
+(`benchmarks/update_threads.py`; otherwise the largest difference)."""
 
 
 def report(results: list[UpdateResult], budget: Budget, seconds: float) -> str:
@@ -110,6 +127,8 @@ def report(results: list[UpdateResult], budget: Budget, seconds: float) -> str:
             summary_table(results),
             "The split of the course's update (ms per update, share of the update):",
             split_table(results),
+            "The course's update at one and at two torch threads:",
+            thread_table(results),
             NOTES,
         ]
     )

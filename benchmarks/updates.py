@@ -63,6 +63,7 @@ A report, not a test: nothing is asserted about the speeds.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import math
 import pathlib
 import sys
@@ -98,6 +99,7 @@ from update_report import (
     summary_table,
 )
 from update_split import PARTS, Timer, instrumented, instrumented_plain
+from update_threads import thread_check, two_threads
 
 __all__ = [
     "SEED",
@@ -150,10 +152,11 @@ class Budget:
     updates: int
     repeats: int
     gemm_repeats: int
+    thread_check_updates: int = 50  # updates compared at one and at two threads
 
 
 FULL = Budget("full", updates=10, repeats=21, gemm_repeats=10)
-QUICK = Budget("quick", updates=4, repeats=2, gemm_repeats=5)
+QUICK = Budget("quick", updates=4, repeats=2, gemm_repeats=5, thread_check_updates=4)
 
 
 def log(message: str) -> None:
@@ -206,6 +209,8 @@ class UpdateResult:
     plain_split_s: dict[str, float] = field(default_factory=dict)  # the same for the plain update
     plain_split_total_s: float = 0.0
     losses: dict[str, float] = field(default_factory=dict)  # the plain update's last losses
+    course_2_threads_s: float = math.nan  # per update, agent.train(K) at two torch threads
+    same_at_2_threads: object = None  # update_threads.ThreadCheck
 
     @property
     def limit_s(self) -> float:
@@ -267,13 +272,17 @@ def measure_lesson(lesson, budget: Budget) -> UpdateResult:
     }
     for fn in (course, course_single, run_plain, *splits.values()):  # warm-up: the first calls allocate
         fn()
+    two_threads(course)
     best = {"course": math.inf, "single": math.inf, "plain": math.inf, "gemm": 0.0, **dict.fromkeys(splits, math.inf)}
+    best["2 threads"] = math.inf
     parts: dict[str, dict[str, float]] = {}
-    variants = ["course", "single", "plain", "split", "plain split", "gemm"]
+    variants = ["course", "single", "plain", "split", "plain split", "gemm", "2 threads"]
     for round_ in range(budget.repeats):
         for name in variants[round_ % len(variants) :] + variants[: round_ % len(variants)]:
             if name == "gemm":
                 best["gemm"] = max(best["gemm"], gemm_rate(batch, *layer, repeats=budget.gemm_repeats))
+            elif name == "2 threads":
+                best[name] = min(best[name], two_threads(course))
             elif name in splits:
                 total, seconds = splits[name]()
                 if total < best[name]:
@@ -296,6 +305,8 @@ def measure_lesson(lesson, budget: Budget) -> UpdateResult:
         plain_split_s={part: seconds / k for part, seconds in parts["plain split"].items()},
         plain_split_total_s=best["plain split"] / k,
         losses={name: float(value) for name, value in losses.items()},
+        course_2_threads_s=best["2 threads"] / k,
+        same_at_2_threads=thread_check(agent, updates=budget.thread_check_updates),
     )
 
 
@@ -313,7 +324,7 @@ def main(argv=None) -> int:
     course_lib.configure_torch(1)
     budget = QUICK if args.quick else FULL
     if args.repeats or args.updates:
-        budget = Budget(budget.name, args.updates or budget.updates, args.repeats or budget.repeats, budget.gemm_repeats)
+        budget = dataclasses.replace(budget, updates=args.updates or budget.updates, repeats=args.repeats or budget.repeats)
     names = args.lessons or list(LESSONS)
     unknown = [name for name in names if name not in LESSONS]
     if unknown:

@@ -30,7 +30,7 @@ def _load_benchmark():
 
 
 updates = _load_benchmark()
-TINY = updates.Budget("test", updates=2, repeats=1, gemm_repeats=1)
+TINY = updates.Budget("test", updates=2, repeats=1, gemm_repeats=1, thread_check_updates=2)
 
 
 @pytest.fixture(scope="module")
@@ -97,12 +97,13 @@ def test_report_has_every_column(tmp_path):
     text = updates.report([result], TINY, seconds=1.0)
     lines = text.splitlines()
     headers = [line for line in lines if line.startswith("| lesson |")]
-    assert len(headers) == 2
-    for header, columns in zip(headers, (updates.SUMMARY_COLUMNS, updates.SPLIT_COLUMNS), strict=True):
+    assert len(headers) == 3
+    tables = (updates.SUMMARY_COLUMNS, updates.SPLIT_COLUMNS, update_threads_columns())
+    for header, columns in zip(headers, tables, strict=True):
         cells = [cell.strip() for cell in header.strip("|").split("|")]
         assert cells == list(columns)
     rows = [line for line in lines if line.startswith((f"| {LESSON} |", f"| {LESSON}, plain |"))]
-    widths = [len(updates.SUMMARY_COLUMNS), len(updates.SPLIT_COLUMNS), len(updates.SPLIT_COLUMNS)]
+    widths = [len(tables[0]), len(tables[1]), len(tables[1]), len(tables[2])]
     assert [row.count("|") - 1 for row in rows] == widths
     assert text.startswith(updates.HEADING) and torch.__version__ in text
 
@@ -113,3 +114,34 @@ def test_command_line_writes_the_report(tmp_path, capsys):
     assert out.read_text().strip() == capsys.readouterr().out.strip()
     with pytest.raises(SystemExit):
         updates.main(["--lessons", "no_such_lesson"])
+
+
+def update_threads_columns() -> tuple[str, ...]:
+    return sys.modules["update_report"].THREAD_COLUMNS
+
+
+def _parameters(agent) -> dict[str, torch.Tensor]:
+    return {name: value.detach().clone() for name, value in agent.policy.state_dict().items()}
+
+
+def test_the_thread_check_compares_two_thread_counts_and_restores_the_agent(built, monkeypatch):
+    agent, _ = built
+    threads = sys.modules["update_threads"]
+    before = _parameters(agent)
+    check = threads.thread_check(agent, updates=2)
+    assert check.repeatable and check.updates == 2  # two whole rounds of TD3's policy delay
+    assert all(torch.equal(before[k], v) for k, v in _parameters(agent).items())  # the agent as it was
+    assert torch.get_num_threads() == 1
+    train = agent.train
+
+    def drifting(*args, **kwargs):  # a stand-in for MKL splitting a product's sums at two threads
+        train(*args, **kwargs)
+        if torch.get_num_threads() == 2:
+            with torch.no_grad():
+                next(agent.actor.parameters()).add_(1e-6)
+
+    monkeypatch.setattr(agent, "train", drifting)
+    drifted = threads.thread_check(agent, updates=2)
+    assert drifted.repeatable and not drifted.same and drifted.max_difference == pytest.approx(1e-6, rel=0.1)
+    assert str(drifted).startswith("no (")
+    assert all(torch.equal(before[k], v) for k, v in _parameters(agent).items())
