@@ -45,14 +45,17 @@ from course_lib.lessons import LESSONS  # noqa: E402
 from course_lib.lessons.recipe import trained_by_es  # noqa: E402
 
 #: The budget of each lesson's stages (``--max-episodes``): SB3 stages in episodes, ES stages in
-#: generations; about half a minute to two minutes a stage on one core. Each is short of the
-#: stage's stop criterion, so both sides do the same work (the water tank's 9 episodes come
-#: before its first evaluation, which may stop it); the ES stages' bar checks, asked once their
-#: criterion is met, are part of the recipe's time, and so is where a side's numbers differ.
+#: generations; half a minute to two and a half minutes a stage on one core, so that the SB3
+#: stages spend most of it in gradient updates (thousands of them) and the ES stages make two
+#: generations, the second of which overlaps evaluation and learning. Each is short of the
+#: stage's stop criterion, so both sides do the same work where their numbers agree (the water
+#: tank's 9 episodes come before its first evaluation, which may stop it); the ES stages' bar
+#: checks, asked once their criterion is met, are part of the recipe's time, and so is where a
+#: side's numbers differ.
 BUDGETS = {
-    "ball_balance": (12,),
-    "ball_balance_robust": (12,),
-    "quadruped": (40, 2),
+    "ball_balance": (40,),
+    "ball_balance_robust": (40,),
+    "quadruped": (300, 2),
     "biped": (12, 2),
     "watertank": (9,),
 }
