@@ -1,6 +1,8 @@
 """The helpers the notebooks call: what a learner sees (pictures, summaries, exercises) must be
 right, and bad input must say what is wrong."""
 
+import dataclasses
+
 import gymnasium as gym
 import matplotlib
 import numpy as np
@@ -76,11 +78,41 @@ def test_every_lesson_record_can_make_its_env_and_names_real_plots():
     assert env.randomize_ball and env.ball_mass_range == (0.4, 2.5) and env.ball_radius_range == (0.7, 1.3)
 
 
+def test_the_water_tank_bar_is_the_requirement_its_check_uses():
+    from course_lib.envs.water_tank import watertank_requirement
+
+    lesson = LESSONS["watertank"]
+    assert lesson.requirement() == watertank_requirement()  # from the bar's thresholds
+    assert lesson.requirement(2.0, 1.0) == watertank_requirement(2.0, 1.0)  # another step, the same times and percentages
+    agent = course_lib.load_pretrained(lesson.pretrained)  # rises to 80 % of the step in about 1 s
+    assert lesson.evaluate(agent)["passed"]
+    thresholds = {**lesson.bar.thresholds, "rise_time": 0.5}
+    faster = dataclasses.replace(lesson, bar=dataclasses.replace(lesson.bar, thresholds=thresholds))
+    assert "of the step by 0.5 s" in faster.bar.description
+    report = faster.evaluate(agent)
+    assert not report["passed"] and not report["metrics"]["meets_requirement"]
+
+
 class _StillPlate:
     """Zero torques: the plate stays about where the reset put it, and the ball rolls off its tilt."""
 
     def predict(self, obs, deterministic=True):
         return np.zeros(2, dtype=np.float32), None
+
+
+def test_the_robust_lesson_simulates_and_records_the_env_it_trains_on():
+    lesson = LESSONS["ball_balance_robust"]  # a new ball at every reset: its radius and mass are observed
+    nominal = LESSONS["ball_balance"].make_env()
+    for seed in (0, 1, 2):
+        env = lesson.make_env()
+        first, _ = env.reset(seed=seed)
+        env.close()
+        assert not np.array_equal(first[-2:], nominal.reset(seed=seed)[0][-2:])  # not the nominal ball
+        run = lesson.simulate(_StillPlate(), seed=seed)
+        recorded, _ = lesson.recording(_StillPlate(), seed=seed)
+        np.testing.assert_array_equal(run["obs"][0], first)
+        np.testing.assert_array_equal(recorded["obs"][0], first)
+    nominal.close()
 
 
 def test_robust_evaluation_scores_the_balls_it_is_given():

@@ -8,7 +8,7 @@ import numpy as np
 from ..envs.kinova_ball_balance import BallParameters, KinovaBallBalanceEnv
 from . import generic
 from .recipe import Stage
-from .record import Bar, Lesson, entry_point_of
+from .record import Bar, Lesson
 
 __all__ = [
     "ACTION_NAMES",
@@ -61,11 +61,6 @@ REWARD_TERMS = KinovaBallBalanceEnv.REWARD_TERMS
 REWARD_MAGNITUDES = ("R_ball", "R_plate", "R_control")
 
 
-def make_env(**kwargs) -> gym.Env:
-    """The lesson's env, ``gym.make(BALL_BALANCE.env_id, **kwargs)`` (the nominal ball unless told)."""
-    return gym.make(BALL_BALANCE.env_id, **kwargs)
-
-
 #: The ball runs' own series from ``info``: ``{key: info key}`` once per state, and the reward's
 #: magnitudes once per step.
 _STATE_INFO = {"ball_xy": "ball_position", "plate_angles": "plate_angles"}
@@ -76,9 +71,10 @@ def corner_drops(agent, resets: int = 200, seed: int = 0) -> dict:
     """From the bar's start, (0.1, -0.1) m, after ``resets`` random arm resets (the joints up to
     5 degrees off): how often the ball is lost. A few tilts roll it over the near edge within a
     quarter of a second."""
-    env = make_env()
+    lesson = BALL_BALANCE
+    env = lesson.make_env()
     try:
-        runs = [simulate(agent, env=env, seed=seed + i, ball_position=BALL_BALANCE.bar["start"]) for i in range(resets)]
+        runs = [lesson.simulate(agent, env=env, seed=seed + i, ball_position=lesson.bar["start"]) for i in range(resets)]
     finally:
         env.close()
     drops = int(sum(r["fell"] for r in runs))
@@ -277,8 +273,8 @@ def robustness_table(reports: dict) -> str:
 
 def reset_positions(resets: int = 200, seed: int = 0) -> np.ndarray:
     """The ball's starting ``(x, y)`` on the plate (m) after ``resets`` random resets (seeds
-    ``seed, seed + 1, ...``), ``(resets, 2)``."""
-    env = make_env()
+    ``seed, seed + 1, ...``), ``(resets, 2)``, on :data:`BALL_BALANCE`'s env (the nominal ball)."""
+    env = BALL_BALANCE.make_env()
     try:
         return np.array([env.reset(seed=seed + i)[1]["ball_position"][:2] for i in range(resets)])
     finally:
@@ -312,13 +308,14 @@ class BallBalanceLesson(Lesson):
         ``fell``: the ball left the plate; with ``record_qpos``, ``qpos``), with each of
         :data:`REWARD_MAGNITUDES` (the formula's ``R_ball``, ``R_plate``, ``R_control``, all >= 0)
         per step, and ``ball_xy`` (ball position on the plate, m) and ``plate_angles`` (rad) per
-        state. On ``env``, or on a new env of the nominal ball (:func:`make_env`: the registered
-        defaults, not the record's ``env_kwargs``), closed after. ``ball_position`` and
-        ``joint_angles`` (joints 6 and 7, rad) replace the reset's draws."""
+        state. On ``env``, or on a new :meth:`make_env` env (the record's: the nominal ball for
+        :data:`BALL_BALANCE`, a new ball at every reset for :data:`BALL_BALANCE_ROBUST`), closed
+        after. ``ball_position`` and ``joint_angles`` (joints 6 and 7, rad) replace the reset's
+        draws."""
         options = {k: v for k, v in (("ball_position", ball_position), ("joint_angles", joint_angles)) if v is not None} or None
         kwargs = {"options": options, "record_qpos": record_qpos, "state_info": _STATE_INFO, "step_info": _STEP_INFO}
         own = env is None
-        env = make_env() if own else env
+        env = self.make_env() if own else env
         try:
             return generic.record_episode(self, agent, env, seed, **kwargs)
         finally:
@@ -329,11 +326,11 @@ class BallBalanceLesson(Lesson):
         """The bar of :data:`BALL_BALANCE`: a mean greedy return of at least ``mean_return`` over
         ``episodes`` random resets (the bar's unless given) of the nominal ball, the ball on the
         plate in every one, and from ``start`` (m), with the arm at its nominal pose (the
-        original's simulation), the ball within ``final_distance`` (m) of the centre at the end.
-        ``stop_early``: stop at the first drop."""
+        original's simulation), the ball within ``final_distance`` (m) of the centre at the end;
+        all on one :meth:`make_env` env. ``stop_early``: stop at the first drop."""
         bar = self.bar
         episodes = bar.episodes if episodes is None else episodes
-        env = make_env()
+        env = self.make_env()
         u = env.unwrapped
         try:
             runs = []
@@ -396,7 +393,9 @@ class RobustBallBalanceLesson(BallBalanceLesson):
     ) -> dict:
         """The bar of :data:`BALL_BALANCE_ROBUST`: for each of its balls (:data:`ROBUST_BALLS`), a
         mean greedy return of at least ``mean_return`` over ``episodes`` random resets (the bar's
-        unless given) and the ball on the plate in every one. ``stop_early``: stop at the first
+        unless given) and the ball on the plate in every one. Each ball is that ball at every
+        reset: a :meth:`make_env` env with ``randomize_ball=False`` and the ball's keywords (the
+        record's ranges of training balls then play no part). ``stop_early``: stop at the first
         ball that fails. ``balls``: other balls, ``{label: env keywords}`` (e.g. ``{**ROBUST_BALLS,
         **HEAVY_BALLS}``), scored the same way."""
         bar = self.bar
@@ -406,7 +405,7 @@ class RobustBallBalanceLesson(BallBalanceLesson):
             raise ValueError("balls: give at least one ball, {label: env keywords}.")
         per_ball, passed = {}, True
         for label, kwargs in balls.items():
-            env = make_env(**kwargs)
+            env = self.make_env(randomize_ball=False, **kwargs)  # this ball, not a training draw
             try:
                 runs = [self.simulate(agent, env=env, seed=seed + i) for i in range(episodes)]
             finally:
@@ -437,13 +436,11 @@ _BALL_VIEW = {"target_body": "plate", "distance": 1.1, "direction": (0.6, -1.0, 
 _BALL_PLOTS = {"ball on the plate (m)": ["obs/ball_x", "obs/ball_y"], "torques (normalised)": ["action/tau6", "action/tau7"]}
 _BALL_LESSON = {
     "env_id": "course_lib/KinovaBallBalance-v0",
-    "entry_point": entry_point_of(KinovaBallBalanceEnv),
-    "max_episode_steps": KinovaBallBalanceEnv.MAX_STEPS,
+    "env_class": KinovaBallBalanceEnv,
     "algorithm": "sac",
     "notebook": "01_ball_balance_sac.ipynb",
     "observation_names": OBSERVATION_NAMES,
     "action_names": ACTION_NAMES,
-    "reward_terms": REWARD_TERMS,
     "view": _BALL_VIEW,
     "plots": _BALL_PLOTS,
 }
@@ -512,3 +509,5 @@ LESSON_RECORDS = (BALL_BALANCE, BALL_BALANCE_ROBUST)
 simulate, evaluate, evaluate_robust = BALL_BALANCE.simulate, BALL_BALANCE.check, BALL_BALANCE_ROBUST.check
 trajectory_of, plot_run = BALL_BALANCE.trajectory_of, BALL_BALANCE.plot_run
 record_episode, show_3d = BALL_BALANCE.recording, BALL_BALANCE.show_3d
+#: The nominal ball's env, :meth:`~course_lib.lessons.Lesson.make_env` of :data:`BALL_BALANCE`.
+make_env = BALL_BALANCE.make_env

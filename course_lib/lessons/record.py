@@ -22,7 +22,7 @@ import numpy as np
 from ..envs import entry_point_of  # a record's entry_point: how the env's registration names its class
 from . import generic
 
-__all__ = ["Bar", "Lesson", "WALKING_BAR", "entry_point_of"]
+__all__ = ["Bar", "Lesson", "WALKING_BAR"]
 
 
 def _words(value):
@@ -92,6 +92,10 @@ class Lesson:
       ``baseline(steps) -> (config, TrainingOptions)``, plain TD3 with the same networks for
       ``steps`` env steps (``python -m course_lib baseline``).
 
+    A record names its env by id and by class (``env_class``); where not given (``None``),
+    ``entry_point`` (:func:`entry_point_of` the class), ``max_episode_steps`` (its ``MAX_STEPS``)
+    and ``reward_terms`` (its ``REWARD_TERMS``) are the class's.
+
     Records are frozen and equal where their class and data are; ``dataclasses.replace(record,
     ...)`` gives a record of the same class, whose methods work from the new data. A subclass
     that adds no field needs no ``@dataclass`` of its own.
@@ -99,16 +103,17 @@ class Lesson:
 
     name: str
     title: str
-    env_id: str  # registered by course_lib.envs, which the next two must agree with
-    entry_point: str  # the env's class, "module:Class", as Gymnasium registers it
-    max_episode_steps: int  # the registration's time limit (Gymnasium's TimeLimit)
+    env_id: str  # registered by course_lib.envs, which entry_point and max_episode_steps must agree with
+    env_class: type  # the env's class, registered under env_id
+    entry_point: str | None = None  # the env's class, "module:Class", as Gymnasium registers it; None: env_class's
+    max_episode_steps: int | None = None  # the registration's time limit (Gymnasium's TimeLimit); None: env_class.MAX_STEPS
     algorithm: str  # the config file in course_lib/configs and the agent it builds
     pretrained: str  # the shipped agent's name in pretrained/manifest.json
     notebook: str
     bar: Bar
     observation_names: tuple[str, ...]
     action_names: tuple[str, ...]
-    reward_terms: tuple[str, ...]  # the keys of the reward terms in ``info`` (they sum to the reward)
+    reward_terms: tuple[str, ...] | None = None  # the reward terms' keys in ``info`` (they sum to the reward); None: REWARD_TERMS
     training_minutes: tuple[float, float]  # training the agent on 2 CPU cores: typical, worst case
     training_kind: str = "sb3"  # "sb3": one SB3 off-policy agent (train); "es": the ES-RL loop (train_es)
     original_reward: dict | None = None  # env keywords that give the original example's reward, where the course adds terms
@@ -123,6 +128,19 @@ class Lesson:
     #: The plain-TD3 baseline of an ES-RL lesson, a method ``baseline(steps) -> (config,
     #: TrainingOptions)`` in its subclass; ``None``: the lesson has none.
     baseline = None
+
+    def __post_init__(self):
+        self._derive_from_env(
+            entry_point=entry_point_of(self.env_class),
+            max_episode_steps=self.env_class.MAX_STEPS,
+            reward_terms=self.env_class.REWARD_TERMS,
+        )
+
+    def _derive_from_env(self, **from_env) -> None:
+        """Each field of ``from_env`` that the record leaves ``None`` takes that value (a field given wins)."""
+        for name, value in from_env.items():
+            if getattr(self, name) is None:
+                object.__setattr__(self, name, value)
 
     @property
     def recipe(self) -> tuple:

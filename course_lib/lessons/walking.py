@@ -11,7 +11,7 @@ import numpy as np
 
 from . import generic
 from .common import walking_report
-from .record import Lesson, entry_point_of
+from .record import Lesson
 
 __all__ = ["WalkingLesson"]
 
@@ -23,12 +23,13 @@ _TORSO_INFO = {"torso_position": "torso_position", "torso_rpy": "torso_orientati
 
 @dataclass(frozen=True, kw_only=True)
 class WalkingLesson(Lesson):
-    """A walking robot's lesson: a :class:`~course_lib.lessons.Lesson` that declares its env class
-    and the torso angle its recording plots beside the pitch, and takes the rest from the env.
+    """A walking robot's lesson: a :class:`~course_lib.lessons.Lesson` whose env class is a legged
+    robot's, that declares the torso angle its recording plots beside the pitch, and takes the
+    rest from the env.
 
-    From ``env_class`` where they are not given (``None``): ``entry_point``,
-    ``max_episode_steps`` (the env's ``MAX_STEPS``), ``action_names`` (its ``JOINTS``),
-    ``reward_terms`` (its ``REWARD_TERMS``), ``original_reward`` (its
+    From ``env_class`` where they are not given (``None``), besides what every
+    :class:`~course_lib.lessons.Lesson` takes from it (``entry_point``, ``max_episode_steps``,
+    ``reward_terms``): ``action_names`` (its ``JOINTS``), ``original_reward`` (its
     ``ORIGINAL_REWARD_KWARGS``) and ``plots``: the torso's height, its pitch and ``side_angle``,
     and the forward velocity. ``track`` is the torso.
 
@@ -40,31 +41,22 @@ class WalkingLesson(Lesson):
     baseline of its own is a subclass of this one, in its lesson module.
     """
 
-    env_class: type  # the env: a LeggedRobotEnv subclass, registered under env_id
     side_angle: str  # the torso angle plotted beside the pitch: "roll" or "yaw"
-    entry_point: str | None = None  # None: entry_point_of(env_class)
-    max_episode_steps: int | None = None  # None: env_class.MAX_STEPS
-    action_names: tuple[str, ...] | None = None  # None: env_class.JOINTS
-    reward_terms: tuple[str, ...] | None = None  # None: env_class.REWARD_TERMS
+    action_names: tuple[str, ...] | None = None  # None: env_class.JOINTS (env_class: a LeggedRobotEnv subclass)
     track: str | None = _TORSO
 
     def __post_init__(self):
+        super().__post_init__()
         env = self.env_class
-        from_env = {
-            "entry_point": entry_point_of(env),
-            "max_episode_steps": env.MAX_STEPS,
-            "action_names": env.JOINTS,
-            "reward_terms": env.REWARD_TERMS,
-            "original_reward": env.ORIGINAL_REWARD_KWARGS,
-            "plots": {
+        self._derive_from_env(
+            action_names=env.JOINTS,
+            original_reward=env.ORIGINAL_REWARD_KWARGS,
+            plots={
                 "torso height (m)": [f"{_TORSO}/z"],
                 f"torso pitch and {self.side_angle} (rad)": [f"{_TORSO}/pitch", f"{_TORSO}/{self.side_angle}"],
                 "forward velocity (m/s)": ["reward/forward_velocity"],
             },
-        }
-        for name, value in from_env.items():
-            if getattr(self, name) is None:
-                object.__setattr__(self, name, value)
+        )
 
     def simulate(
         self, agent, env=None, seed: int | None = 0, record_qpos: bool = False, action_noise: float = 0.0, on_state=None

@@ -10,7 +10,7 @@ import numpy as np
 from ..envs.water_tank import TankParameters, WaterTankEnv, watertank_requirement
 from ..episodes import run_episode
 from .recipe import Stage
-from .record import Bar, Lesson, entry_point_of
+from .record import Bar, Lesson
 
 __all__ = [
     "WATERTANK",
@@ -29,11 +29,6 @@ __all__ = [
 #: One name per entry of the 6-element observation (the table of ``WaterTankEnv``): the
 #: reference now and one to four steps ago (m), and the level error (m).
 OBSERVATION_NAMES = ("ref", "ref_prev1", "ref_prev2", "ref_prev3", "ref_prev4", "level_error")
-
-
-def make_env(**kwargs) -> gym.Env:
-    """The lesson's env, ``gym.make(WATERTANK.env_id, **kwargs)``."""
-    return gym.make(WATERTANK.env_id, **kwargs)
 
 
 def steady_state_voltage(h: float, p=TankParameters) -> float:
@@ -77,12 +72,25 @@ def format_metrics(metrics: dict) -> str:
 class WaterTankLesson(Lesson):
     """Lesson 4's record, :data:`WATERTANK`: a :class:`~course_lib.lessons.Lesson` whose episode
     is a step response with its requirement metrics (:meth:`simulate`), whose bar is that
-    requirement (:meth:`check`) and whose figure is the response in its band (:meth:`plot_run`)."""
+    requirement (:meth:`requirement`, :meth:`check`) and whose figure is the response in its band
+    (:meth:`plot_run`)."""
+
+    def requirement(self, h0: float | None = None, hf: float | None = None):
+        """The requirement the bar states, built from the bar's thresholds (the fields of a
+        :class:`~course_lib.rewards.StepResponseSpec`); ``h0`` and ``hf``: the step from ``h0`` to
+        ``hf`` m in place of the bar's ``initial_value`` and ``final_value``, with the same times
+        and percentages."""
+        from ..rewards import StepResponseSpec
+
+        t = self.bar.thresholds
+        h0, hf = t["initial_value"] if h0 is None else h0, t["final_value"] if hf is None else hf
+        return StepResponseSpec(**{**t, "initial_value": h0, "final_value": hf})
 
     def simulate(self, agent, env: gym.Env | None = None, seed: int | None = 0, deterministic: bool = True) -> dict:
         """One closed-loop episode; returns arrays ``t``, ``h`` (level), ``v`` (voltage),
         ``reward``, each of the env's ``REWARD_TERMS`` (its one term, ``reward_penalty``: the
-        reward itself), ``xmin``, ``xmax``, ``return`` and the requirement ``metrics`` (a dict).
+        reward itself), ``xmin``, ``xmax``, ``return`` and the ``metrics`` (a dict) of the bar's
+        requirement for the env's step (:meth:`requirement` from its ``h0`` to its ``hf``).
         ``t`` and ``h`` hold one entry per state (the reset's first), the others one per step. On
         ``env``, or on a new :meth:`make_env` env, closed after.
 
@@ -101,7 +109,7 @@ class WaterTankLesson(Lesson):
         v = [i["voltage"] for i in ep.infos[1:]]
         lo, hi = [i.get("xmin", -np.inf) for i in ep.infos[1:]], [i.get("xmax", np.inf) for i in ep.infos[1:]]
         terms = {term: [i[term] for i in ep.infos[1:]] for term in u.REWARD_TERMS}
-        spec = watertank_requirement(u.h0, u.hf)
+        spec = self.requirement(u.h0, u.hf)
         t_arr, h_arr = np.array(t), np.array(h)
         return {
             "t": t_arr,
@@ -117,8 +125,9 @@ class WaterTankLesson(Lesson):
 
     def check(self, agent, episodes: int | None = None, seed: int = 0, stop_early: bool = False) -> dict:
         """The bar of :data:`WATERTANK`: in each of ``episodes`` greedy episodes (the bar's unless
-        given; resets ``seed, seed + 1, ...``) the step response meets the requirement
-        (:func:`watertank_requirement`). ``stop_early``: stop at the first that does not."""
+        given; resets ``seed, seed + 1, ...``, each on a :meth:`make_env` env) the step response
+        meets the bar's requirement (:meth:`requirement`, its ``metrics`` in :meth:`simulate`).
+        ``stop_early``: stop at the first that does not."""
         episodes = self.bar.episodes if episodes is None else episodes
         runs = []
         for i in range(episodes):
@@ -134,20 +143,21 @@ class WaterTankLesson(Lesson):
         }
 
     def plot_run(self, run: dict):
-        """The lesson's figure of one :meth:`simulate` episode: the step response in its band."""
+        """The lesson's figure of one :meth:`simulate` episode: the step response in the band of
+        the bar's requirement (:meth:`requirement`)."""
         from ..viz.plots import plot_step_response
 
-        return plot_step_response(run, watertank_requirement())
+        return plot_step_response(run, self.requirement())
 
 
 #: Lesson 4's record. The bar is the requirement itself: its thresholds are the fields of
-#: :func:`watertank_requirement`.
+#: :func:`watertank_requirement` (the requirement the env's reward is generated from), from which
+#: :meth:`WaterTankLesson.requirement` builds the requirement that the check and the figure use.
 WATERTANK = WaterTankLesson(
     name="watertank",
     title="Reward generation for a water tank",
     env_id="course_lib/WaterTank-v0",
-    entry_point=entry_point_of(WaterTankEnv),
-    max_episode_steps=WaterTankEnv.MAX_STEPS,
+    env_class=WaterTankEnv,  # its one reward term, reward_penalty: the generated reward (<= 0), outside the requirement's band
     algorithm="td3",
     pretrained="watertank_td3",
     notebook="04_watertank_reward_generation.ipynb",
@@ -160,7 +170,6 @@ WATERTANK = WaterTankLesson(
     ),
     observation_names=OBSERVATION_NAMES,
     action_names=("voltage",),
-    reward_terms=WaterTankEnv.REWARD_TERMS,  # reward_penalty, the generated reward (<= 0): outside the requirement's band
     training_minutes=(1, 5),
     stages=(Stage("td3", "TD3 from scratch on the generated reward, to the config's stop value", minutes=(1, 5)),),
 )
@@ -169,3 +178,5 @@ LESSON_RECORDS = (WATERTANK,)
 #: its metrics), ``evaluate`` (the record's ``check``: the requirement) and ``plot_run`` (the
 #: response in its band).
 simulate, evaluate, plot_run = WATERTANK.simulate, WATERTANK.check, WATERTANK.plot_run
+#: The lesson's env, :meth:`~course_lib.lessons.Lesson.make_env` of :data:`WATERTANK`.
+make_env = WATERTANK.make_env

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from ..envs.swing import SwingEnv
-from .record import Bar, Lesson, entry_point_of
+from .record import Bar, Lesson
 
 __all__ = ["LESSON_RECORDS", "SWING", "SwingLesson"]
 
@@ -21,15 +21,13 @@ SWING = SwingLesson(
     name="swing",
     title="A still rod",
     env_id="course_lib/Swing-v0",
-    entry_point=entry_point_of(SwingEnv),
-    max_episode_steps=SwingEnv.MAX_STEPS,
+    env_class=SwingEnv,
     algorithm="td3",
     pretrained="swing_td3",
     notebook="05_swing_td3.ipynb",
     bar=Bar("mean greedy return >= {mean_return} over {episodes} random pushes", episodes=3, thresholds={"mean_return": -0.5}),
     observation_names=("cos_angle", "sin_angle", "angular_velocity"),
     action_names=("torque",),
-    reward_terms=SwingEnv.REWARD_TERMS,
     training_minutes=(1, 2),
 )
 LESSON_RECORDS = (SWING,)
