@@ -58,8 +58,11 @@ def stock_net_arch(config: dict) -> dict[str, list[int]]:
 
 
 def course_agent(lesson: Lesson, budget: Budget):
-    """The course's agent for the lesson, as the CLI builds it (with the budget's learning_starts)."""
-    return build_agent(lesson.algorithm, lesson.make_env(), seed=SEED, learning_starts=budget.learning_starts)
+    """The course's agent for the lesson, as the CLI builds it: from the lesson's config block
+    (:meth:`~course_lib.lessons.Lesson.load_config`, e.g. ``ball_balance_robust``'s own) on its
+    env, with the budget's learning_starts."""
+    config = lesson.load_config()
+    return build_agent(lesson.algorithm, lesson.make_env(), config=config, seed=SEED, learning_starts=budget.learning_starts)
 
 
 def stock_settings(lesson: Lesson, budget: Budget) -> dict:
