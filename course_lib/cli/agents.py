@@ -19,15 +19,6 @@ def _lesson(name: str):
     return LESSONS[name]
 
 
-def _training_env_kwargs(lesson, **kwargs) -> dict:
-    """The keywords of the env that ``lesson``'s agent trains on: the record's ``env_kwargs``,
-    then ``kwargs`` (the command line's), as :meth:`~course_lib.lessons.record.Lesson.make_env`
-    merges them. ``gym.make(lesson.env_id, **keywords)`` is ``lesson.make_env(**kwargs)``'s env:
-    the agent's, and the env of every worker that evaluates an ES population (which makes its
-    envs from the id and these keywords)."""
-    return {**(lesson.env_kwargs or {}), **kwargs}
-
-
 def _load_agent(lesson, agent_arg: str):
     from ..pretrained import PretrainedError, load_pretrained
 

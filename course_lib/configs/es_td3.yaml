@@ -24,7 +24,7 @@ Pendulum-v1:
   es:
     population_size: 6
     percentage_elite_size: 50
-    max_generations: 10          # the TD3 actor learns within about ten and pulls the elite
+    max_generations: 10          # the budget of generations: time for the TD3 actor to learn and pull the elite
     max_steps_per_episode: 200
     train_epochs: 60
     evaluations_per_individual: 1
@@ -77,7 +77,7 @@ course_lib/BipedWalk-v0:
     parallel_backend: processes
     num_workers: null             # the cores less one: the training process learns while the workers evaluate
   warm_start_es:                 # with --init-from (from an agent that already walks): these replace those of `es`
-    max_generations: 60          # the budget (seeds 0, 1, 2 pass at generations 14, 13, 10)
+    max_generations: 60          # the budget of generations for the warm-started stage
     initial_standard_deviation: 0.01         # a narrow search, near the walking actor
     initial_standard_deviation_bias: 0.01
     damping: 1.0e-4              # the variance floor it starts from (1e-3 by default)

@@ -25,7 +25,7 @@ course_lib/KinovaBallBalance-v0:
     stop_training_value: 700.0
     checkpoint_frequency: 10
   evaluator: &ball_evaluator
-    evaluation_frequency: 10      # the original evaluates every 100 episodes; 10 finds the bar sooner
+    evaluation_frequency: 10      # episodes between evaluations (the original: 100): the bar is checked soon after it can pass
     num_episodes: 5
 
 # Lesson 1's second agent (lesson ball_balance_robust): the same SAC on a new ball at every reset,
