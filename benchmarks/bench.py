@@ -65,7 +65,14 @@ def parse_args(argv=None) -> argparse.Namespace:
         metavar="REV",
         help=f"the commit the recipe times are compared with (default {RECIPE_BASELINE})",
     )
-    p.add_argument("--threads", type=int, default=1, help="torch threads of this checkout's recipe runs (default 1)")
+    p.add_argument(
+        "--threads",
+        type=int,
+        nargs="+",
+        default=[1, 2],
+        metavar="N",
+        help="torch threads of this checkout's recipe runs, one run per count (default: 1 and 2)",
+    )
     p.add_argument("--no-recipes", action="store_true", help="leave out the recipe-time comparison")
     return p.parse_args(argv)
 

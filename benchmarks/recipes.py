@@ -8,14 +8,14 @@ baseline commit (``git worktree``, removed afterwards) and once in this one, one
 ``--repeats`` times; the table has the fastest wall time of each side and their ratio. The stop
 rules stay as the stage has them (a stage whose stop criterion is met inside the budget runs its
 bar checks, as the recipe does). Both sides use the config's defaults (worker processes) at one
-torch thread, unless ``--threads N`` runs this checkout's commands at ``N``: two threads change the
+torch thread, unless ``--threads N ...`` runs this checkout's commands at each ``N``: two threads change the
 last digits of some lessons' updates (``updates.py``'s thread table says which), so a stage's
 numbers, and where it stops, may differ between the sides.
 
 Run it from the repository root::
 
     python benchmarks/recipes.py --baseline c33be56            # about 10-15 minutes
-    python benchmarks/recipes.py --baseline c33be56 --threads 2
+    python benchmarks/recipes.py --baseline c33be56 --threads 1 2   # this checkout at one and two threads
     python benchmarks/recipes.py --baseline c33be56 --quick    # smoke run, 2-3 minutes
     python benchmarks/recipes.py --baseline c33be56 --lessons watertank --repeats 3
 
@@ -76,13 +76,16 @@ def parse_args(argv=None) -> argparse.Namespace:
     p.add_argument(
         "--threads",
         type=int,
-        default=1,
-        help="torch threads of this checkout's runs (the stage commands' --threads; default 1); the baseline runs at 1",
+        nargs="+",
+        default=[1],
+        metavar="N",
+        help="torch threads of this checkout's runs, one run per count (the stage commands' --threads; default 1); "
+        "the baseline runs at 1",
     )
     args = p.parse_args(argv)
     if args.repeats < 1:
         p.error("--repeats must be at least 1")
-    if args.threads < 1:
+    if min(args.threads) < 1:
         p.error("--threads must be at least 1")
     return args
 
@@ -107,16 +110,17 @@ def time_stage(checkout: pathlib.Path, argv: list[str], log: pathlib.Path) -> fl
     return elapsed
 
 
-def measure(baseline: pathlib.Path, names, budgets: dict, repeats: int, work: pathlib.Path, threads: int = 1) -> list[dict]:
+def measure(baseline: pathlib.Path, names, budgets: dict, repeats: int, work: pathlib.Path, threads=(1,)) -> list[dict]:
     """For each lesson and stage, the fastest wall time of the baseline checkout (one torch
-    thread) and of this one (``threads``)."""
+    thread) and of this one at each of ``threads`` (``current_s``: ``{threads: seconds}``)."""
     rows = []
+    sides = [("baseline", baseline, 1), *((f"current_{t}", ROOT, t) for t in threads)]
     for name in names:
         lesson = LESSONS[name]
         for n, budget in enumerate(budgets[name], start=1):
-            times = {"baseline": [], "current": []}
+            times: dict[str, list[float]] = {side: [] for side, _, _ in sides}
             for r in range(repeats):
-                for side, checkout, side_threads in (("baseline", baseline, 1), ("current", ROOT, threads)):
+                for side, checkout, side_threads in sides:
                     run_dir = work / f"{name}_stage{n}_{side}"
                     argv = stage_argv(lesson, n, budget, run_dir, side_threads)
                     t = time_stage(checkout, argv, work / f"{name}_stage{n}_{side}_{r}.log")
@@ -130,35 +134,44 @@ def measure(baseline: pathlib.Path, names, budgets: dict, repeats: int, work: pa
                     "budget": budget,
                     "es": trained_by_es(lesson, lesson.recipe[n - 1]),
                     "baseline_s": min(times["baseline"]),
-                    "current_s": min(times["current"]),
+                    "current_s": {t: min(times[f"current_{t}"]) for t in threads},
                 }
             )
     return rows
 
 
-def table(rows: list[dict], rev: str, head: str, repeats: int, threads: int = 1) -> str:
-    """The markdown section: the machine, both commits, one row per stage."""
-    option = f" --threads {threads}" if threads != 1 else ""
+def _threads_words(t: int) -> str:
+    return f"{t} thread{'s' if t != 1 else ''}"
+
+
+def table(rows: list[dict], rev: str, head: str, repeats: int, threads=(1,)) -> str:
+    """The markdown section: the machine, both commits, one row per stage, a pair of columns
+    (seconds, speed-up) per thread count of this checkout."""
+    option = "" if tuple(threads) == (1,) else " --threads " + " ".join(str(t) for t in threads)
+    counts = ", ".join(_threads_words(t) for t in threads)
     lines = [
         SECTION,
         "",
         f"Measured {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())} on {cpu_name()} ({os.cpu_count()} logical cores), "
         f"`python benchmarks/recipes.py --baseline {rev}{option}`: baseline `{rev}` (1 torch thread) against `{head}` "
-        f"({threads} torch thread{'s' if threads != 1 else ''}), fastest of {repeats} "
-        "alternating run(s) of each stage's own command with the budget below.",
+        f"({counts}), fastest of {repeats} alternating run(s) of each stage's own command with the budget below.",
         "",
-        "| lesson | stage | budget | baseline (s) | this checkout (s) | speed-up |",
-        "| :--- | :--- | ---: | ---: | ---: | ---: |",
+        "| lesson | stage | budget | baseline (s) | "
+        + " | ".join(f"this checkout, {_threads_words(t)} (s) | speed-up" for t in threads)
+        + " |",
+        "| :--- | :--- | ---: | ---: | " + " | ".join("---: | ---:" for _ in threads) + " |",
     ]
     for r in rows:
         unit = "generations" if r["es"] else "episodes"
+        cells = [f"{r['current_s'][t]:.1f} | **{r['baseline_s'] / r['current_s'][t]:.2f}**" for t in threads]
         lines.append(
             f"| {r['lesson']} | {r['stage']} ({r['name']}) | {r['budget']} {unit} | {r['baseline_s']:.1f} | "
-            f"{r['current_s']:.1f} | **{r['baseline_s'] / r['current_s']:.2f}** |"
+            + " | ".join(cells)
+            + " |"
         )
     total_b = sum(r["baseline_s"] for r in rows)
-    total_c = sum(r["current_s"] for r in rows)
-    lines.append(f"| all | | | {total_b:.1f} | {total_c:.1f} | **{total_b / total_c:.2f}** |")
+    totals = [sum(r["current_s"][t] for r in rows) for t in threads]
+    lines.append(f"| all | | | {total_b:.1f} | " + " | ".join(f"{c:.1f} | **{total_b / c:.2f}**" for c in totals) + " |")
     return "\n".join(lines) + "\n"
 
 
@@ -188,7 +201,7 @@ def git(*args: str) -> str:
     return subprocess.run(["git", *args], cwd=ROOT, check=True, capture_output=True, text=True).stdout.strip()
 
 
-def compare(baseline: str, names=None, quick: bool = False, repeats: int = 1, threads: int = 1) -> str:
+def compare(baseline: str, names=None, quick: bool = False, repeats: int = 1, threads=(1,)) -> str:
     """The section: every stage of ``names`` (default: all) in a checkout of ``baseline`` (a git
     revision) and in this one, alternating; ``SystemExit`` with a line for a revision that is not
     a commit of this repository."""
