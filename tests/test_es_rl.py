@@ -392,6 +392,162 @@ def test_processes_backend_agrees_exactly():
         np.testing.assert_array_equal(a, b)
 
 
+# ----------------------------------------------------------------------------- the lesson's env in the workers
+#: Evaluated in a worker of the pool (``pool.apply(eval, ...)``): what the worker has imported.
+WORKER_MODULES = (
+    "{'course_lib': sorted(m for m in __import__('sys').modules if m.startswith('course_lib')),"
+    " 'sb3': sorted(m for m in __import__('sys').modules if m.split('.')[0] == 'stable_baselines3')}"
+)
+#: The course's modules of the training package that a worker imports: the evaluators' own.
+WORKER_TRAINING_MODULES = [
+    "course_lib.training",
+    "course_lib.training.es_rl",
+    "course_lib.training.es_rl.evaluators",
+    "course_lib.training.es_rl.runner",
+]
+
+
+def test_the_es_stage_gets_the_lessons_env_factory(tmp_path, monkeypatch):
+    """The recipe's ES stage hands the ES loop ``lesson.env_maker(**reward)``, the factory whose
+    env ``lesson.make_env(**reward)`` is: one path for the agent's env and every worker's."""
+    from course_lib import training
+    from course_lib.envs import EnvMaker
+    from course_lib.lessons import LESSONS
+    from course_lib.lessons.recipe import train_stage
+
+    lesson = LESSONS["biped"]
+    stage = lesson.recipe[0]  # the ES stage on the original's reward
+    got = {}
+
+    def fake_train_es(agent, env_fn, options, **kwargs):
+        got["env_fn"] = env_fn
+        raise KeyboardInterrupt  # stop there
+
+    monkeypatch.setattr(training, "train_es", fake_train_es)
+    with pytest.raises(KeyboardInterrupt):
+        train_stage(lesson, stage, run_dir=tmp_path, short=True, progress=False, workers=0, log=lambda m: None)
+    reward = dict(lesson.original_reward)
+    assert stage.original_reward and reward
+    assert got["env_fn"] == lesson.env_maker(**reward) == EnvMaker(lesson.env_id, {**(lesson.env_kwargs or {}), **reward})
+    env, made = got["env_fn"](), lesson.make_env(**reward)
+    try:
+        assert env.spec == made.spec
+        np.testing.assert_array_equal(env.reset(seed=3)[0], made.reset(seed=3)[0])
+    finally:
+        env.close()
+        made.close()
+    # the ES loop lengthens a lesson's factory's episodes as it does an id's
+    trainer = ESTrainer(tiny_agent(), EnvMaker(ENV_ID, {"g": 9.0}), tiny_options(max_steps_per_episode=250))
+    assert trainer.env_fn == EnvMaker(ENV_ID, {"max_episode_steps": 250, "g": 9.0})
+
+
+@pytest.mark.parametrize("context", ["spawn", "forkserver"])
+def test_a_worker_imports_no_lesson_and_no_training_loop(context):
+    """A worker of the process pool, started as the ES loop starts it (``spawn``, or
+    ``forkserver``: a fresh interpreter, not a fork of this one), builds a lesson's env from
+    ``lesson.env_maker()`` and the lesson's actor, evaluates as the pool's other workers do,
+    and has imported no lesson module and, of the training code, only the evaluators' modules.
+
+    Stable-Baselines3 it imports: the actor is SB3's TD3 actor (``stable_baselines3.td3.policies``,
+    whose package imports its algorithms), unpickled with its class; the worker's own modules
+    import none of it (the next test)."""
+    from course_lib.agents.builders import agent_algorithm
+    from course_lib.lessons import LESSONS
+    from course_lib.training.es_rl.evaluators import ProcessEvaluator
+
+    lesson = LESSONS["biped"]
+    agent = build_agent(agent_algorithm(lesson.algorithm), lesson.make_env(), config=lesson.load_config(), seed=0)
+    params = actor_params(agent)
+    with ProcessEvaluator(lesson.env_maker(), agent.actor, 8, num_workers=1, context=context) as ev:
+        ((returns, transitions),) = ev.evaluate([params], [[0, 1]])
+        report = ev._pool.apply(eval, (WORKER_MODULES,))  # in the worker that ran the episodes
+    local = InProcessEvaluator(lesson.env_maker(), agent.actor, 8)
+    ((local_returns, local_transitions),) = local.evaluate([params], [[0, 1]])
+    local.close()
+    assert returns == local_returns and transitions.steps == 16
+    np.testing.assert_array_equal(transitions.observations, local_transitions.observations)
+    modules = report["course_lib"]
+    assert [m for m in modules if m.startswith("course_lib.lessons")] == []
+    assert [m for m in modules if m.startswith("course_lib.training")] == WORKER_TRAINING_MODULES
+    assert "course_lib.pretrained" not in modules and "course_lib.envs" in modules
+    assert type(agent.actor).__module__ in report["sb3"]  # why SB3 is there
+
+
+def test_the_workers_own_modules_make_a_lessons_env_without_sb3():
+    """What a worker imports to run (``evaluators``: ``_init_worker``, ``_run_task``), in a fresh
+    interpreter, unpickles a lesson's env factory, makes the env and runs an episode on it: the
+    lesson's env, with no lesson module, no training loop and no Stable-Baselines3 imported."""
+    import json
+    import os
+    import subprocess
+    import sys
+    import textwrap
+
+    import cloudpickle
+
+    from course_lib.episodes import run_episode
+    from course_lib.lessons import LESSONS
+
+    lesson = LESSONS["quadruped"]
+    maker = lesson.env_maker(**lesson.original_reward)
+    code = f"""
+        import json, pickle, sys
+        import numpy as np
+        from course_lib.training.es_rl import evaluators  # the pool's worker functions
+        from course_lib.episodes import run_episode
+
+        env = pickle.loads({cloudpickle.dumps(maker)!r})()
+        ep = run_episode(lambda obs: np.zeros(env.action_space.shape), env, seed=5, max_steps=6, record=("obs",))
+        modules = sorted(m for m in sys.modules if m.startswith("course_lib") or m.split(".")[0] == "stable_baselines3")
+        print(json.dumps({{"modules": modules, "obs": np.asarray(ep.observations).tolist(), "return": ep.total_reward}}))
+    """
+    result = subprocess.run(
+        [sys.executable, "-c", textwrap.dedent(code)], capture_output=True, text=True, timeout=300, env=os.environ.copy()
+    )
+    assert result.returncode == 0, result.stderr
+    report = json.loads(result.stdout.strip().splitlines()[-1])
+    modules = report["modules"]
+    assert [m for m in modules if m.split(".")[0] == "stable_baselines3" or m.startswith("course_lib.lessons")] == []
+    assert [m for m in modules if m.startswith("course_lib.training")] == WORKER_TRAINING_MODULES
+    assert "course_lib.pretrained" not in modules
+    env = lesson.make_env(**lesson.original_reward)  # the same env, made here the lesson's way
+    try:
+        ep = run_episode(lambda obs: np.zeros(env.action_space.shape), env, seed=5, max_steps=6, record=("obs",))
+    finally:
+        env.close()
+    assert report["return"] == ep.total_reward and report["obs"] == np.asarray(ep.observations).tolist()
+
+
+def test_the_training_packages_names_load_lazily_and_are_the_modules_own():
+    """``course_lib.training`` and ``course_lib.training.es_rl`` load their names at first use
+    (so that a worker's import of the evaluators imports nothing else); each name is its module's,
+    and ``course_lib.training.train`` stays the function, whichever is imported first."""
+    import importlib
+    import json
+    import os
+    import subprocess
+    import sys
+
+    from course_lib import training
+    from course_lib.training import es_rl
+
+    for package in (training, es_rl):
+        for name, module in package._LAZY.items():
+            assert getattr(package, name) is getattr(importlib.import_module(f"{package.__name__}.{module}"), name)
+        assert set(package.__all__) <= set(dir(package))
+        with pytest.raises(AttributeError, match="has no attribute 'no_such_name'"):
+            package.no_such_name  # noqa: B018
+    code = (
+        "import json, sys, course_lib.training.train, course_lib.training as t; import course_lib;"
+        "from course_lib.training import train;"
+        "print(json.dumps([t.train is sys.modules['course_lib.training.train'].train, train is t.train,"
+        " course_lib.train is t.train, t.checkpoints.__name__]))"
+    )
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300, env=os.environ.copy())
+    assert result.returncode == 0, result.stderr
+    assert json.loads(result.stdout.strip().splitlines()[-1]) == [True, True, True, "course_lib.training.checkpoints"]
+
+
 def test_next_generation_evaluated_during_the_update_changes_nothing(tmp_path):
     """With worker processes the next generation's actors are sent out before the TD3 update and
     evaluated during it: a run stopped by a callback while they are out, checkpointed there and

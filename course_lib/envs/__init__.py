@@ -8,12 +8,18 @@ id, as Gymnasium registers its own envs beside their classes: the entry point is
 ``gym.make("course_lib/QuadrupedWalk-v0")`` then needs nothing but this package: not the lessons,
 the training code or Stable-Baselines3. Gymnasium's ``"module:id"`` form,
 ``gym.make("course_lib.envs:course_lib/QuadrupedWalk-v0")``, imports it first.
+
+:class:`EnvMaker` is such a ``gym.make`` as a picklable zero-argument factory: what a lesson's
+``env_maker(**kwargs)`` returns (its ``make_env(**kwargs)`` calls it) and what the evolution
+strategy's workers build their envs with. Unpickled in a fresh worker process it imports this
+package, which registers the envs, and nothing of the lessons or the training code.
 """
 
 from __future__ import annotations
 
 import importlib
 import pkgutil
+from dataclasses import dataclass, field
 
 import gymnasium as gym
 
@@ -25,6 +31,7 @@ from .water_tank import WaterTankEnv
 __all__ = [
     "BipedWalkEnv",
     "ENV_CLASSES",
+    "EnvMaker",
     "KinovaBallBalanceEnv",
     "QuadrupedWalkEnv",
     "WaterTankEnv",
@@ -66,3 +73,20 @@ def register_envs() -> None:
 
 
 register_envs()
+
+
+@dataclass(frozen=True)
+class EnvMaker:
+    """A picklable zero-argument env factory: ``EnvMaker(env_id, kwargs)()`` is
+    ``gym.make(env_id, **kwargs)``.
+
+    A lesson's ``env_maker(**kwargs)`` is one (its ``make_env`` calls it), and the evolution
+    strategy's workers build their envs with one; it is defined here, so that a worker that
+    unpickles it imports only this package (which registers the course's ids) to make the env.
+    """
+
+    env_id: str
+    kwargs: dict = field(default_factory=dict)
+
+    def __call__(self) -> gym.Env:
+        return gym.make(self.env_id, **self.kwargs)

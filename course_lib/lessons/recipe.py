@@ -275,7 +275,6 @@ def train_stage(
     config = lesson.load_config()
     es_loop = trained_by_es(lesson, stage, config)
     reward = dict(lesson.original_reward) if stage.original_reward else {}
-    env_kwargs = {**(lesson.env_kwargs or {}), **reward}  # lesson.make_env(**reward)'s: the agent's env and every ES worker's
     if stage.warm_start:  # a warm start's own agent options (slower learning rates, say) replace the config's
         config["agent"] = {**config.get("agent", {}), **config.get("warm_start", {}).get("agent", {})}
     agent = build_agent(agent_algorithm(lesson.algorithm), lesson.make_env(**reward), config=config, seed=seed)
@@ -300,7 +299,8 @@ def train_stage(
                 es["num_workers"] = max(1, workers)
         elif workers is not None:
             es.update(parallel_backend="processes" if workers > 0 else "none", num_workers=max(1, workers))
-        result = train_es(agent, lesson.env_id, ESTrainingOptions.from_dict(es), env_kwargs=env_kwargs, **common)
+        # every ES worker's env is the agent's: lesson.make_env(**reward), as a factory the workers can unpickle
+        result = train_es(agent, lesson.env_maker(**reward), ESTrainingOptions.from_dict(es), **common)
     else:
         if max_episodes is not None:
             config["training"]["max_episodes"] = max_episodes

@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 import gymnasium as gym
 import numpy as np
 
-from ..envs import entry_point_of  # a record's entry_point: how the env's registration names its class
+from ..envs import EnvMaker, entry_point_of  # entry_point: how the env's registration names its class
 from . import generic
 
 __all__ = ["Bar", "Lesson", "WALKING_BAR"]
@@ -183,9 +183,14 @@ class Lesson:
         """The env's Gymnasium registration, which :mod:`course_lib.envs` makes on import."""
         return gym.spec(self.env_id)
 
+    def env_maker(self, **kwargs) -> EnvMaker:
+        """:meth:`make_env`'s env as a picklable zero-argument factory (the record's ``env_kwargs``,
+        then ``kwargs``): what the ES workers build their envs with, importing only :mod:`course_lib.envs`."""
+        return EnvMaker(self.env_id, {**(self.env_kwargs or {}), **kwargs})
+
     def make_env(self, **kwargs) -> gym.Env:
-        """The env this lesson's agent trains on (the record's ``env_kwargs``, then ``kwargs``)."""
-        return gym.make(self.env_id, **{**(self.env_kwargs or {}), **kwargs})
+        """The env this lesson's agent trains on (the record's ``env_kwargs``, then ``kwargs``): :meth:`env_maker`'s."""
+        return self.env_maker(**kwargs)()
 
     def evaluate(self, agent, episodes: int | None = None, seed: int = 0, **kwargs) -> dict:
         """The lesson's bar for ``agent`` (a dict with a boolean ``passed``), over the bar's episodes

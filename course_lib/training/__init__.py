@@ -6,14 +6,19 @@ and :func:`train_es` (the evolution strategy, generation by generation, as the S
 result (:class:`~course_lib.training.results.RunResult`), the training monitor
 (:class:`~course_lib.training.callbacks.RunMonitor`) and the checkpoints
 (:mod:`course_lib.training.checkpoints`).
+
+The names below load from their modules at their first use (PEP 562), so that importing a
+module of this package imports only what that module needs: an ES evaluation worker, which
+imports :mod:`course_lib.training.es_rl.evaluators`, gets neither :mod:`~course_lib.training.train`
+nor :mod:`~course_lib.training.callbacks` (``tests/test_es_rl.py`` checks it).
 """
 
-from .callbacks import RunMonitor, TrainingMonitor, evaluate_policy_returns
-from .checkpoints import CheckpointError, restore_agent
-from .es_rl import ESTD3, DiagonalCEM, ESResult, ESTrainer, ESTrainingOptions, GenerationMonitor, train_es
-from .options import CRITERIA, CommonOptions, Evaluator, TrainingOptions
-from .results import RunResult, TrainingResult
-from .train import SHORT_MODE_STEPS, is_short_mode, short_mode, train
+from __future__ import annotations
+
+import importlib
+import pkgutil
+import sys
+import types
 
 __all__ = [
     "CRITERIA",
@@ -39,3 +44,50 @@ __all__ = [
     "train",
     "train_es",
 ]
+
+#: Each name of :data:`__all__` and the module (of this package) it is imported from.
+_LAZY = {
+    **dict.fromkeys(("RunMonitor", "TrainingMonitor", "evaluate_policy_returns"), "callbacks"),
+    **dict.fromkeys(("CheckpointError", "restore_agent"), "checkpoints"),
+    **dict.fromkeys(
+        ("ESTD3", "DiagonalCEM", "ESResult", "ESTrainer", "ESTrainingOptions", "GenerationMonitor", "train_es"), "es_rl"
+    ),
+    **dict.fromkeys(("CRITERIA", "CommonOptions", "Evaluator", "TrainingOptions"), "options"),
+    **dict.fromkeys(("RunResult", "TrainingResult"), "results"),
+    **dict.fromkeys(("SHORT_MODE_STEPS", "is_short_mode", "short_mode", "train"), "train"),
+}
+assert set(_LAZY) == set(__all__)
+
+
+def __getattr__(name: str):
+    if name in _LAZY:
+        value = getattr(importlib.import_module(f".{_LAZY[name]}", __name__), name)
+    elif name in _submodules():  # a submodule used as an attribute before anything imported it
+        value = importlib.import_module(f".{name}", __name__)
+    else:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    globals()[name] = value  # found here from now on
+    return value
+
+
+def _submodules() -> set[str]:
+    return {info.name for info in pkgutil.iter_modules(__path__)}
+
+
+def __dir__() -> list[str]:
+    return sorted({*globals(), *__all__, *_submodules()})
+
+
+class _Package(types.ModuleType):
+    """This package's module type. Importing a submodule sets the package's attribute of that
+    name to it; for the submodule ``train`` that would hide the function :func:`train`, which
+    the package has always named ``train`` (as it did when it imported its names eagerly): the
+    attribute stays the function."""
+
+    def __setattr__(self, name, value):
+        if name == "train" and isinstance(value, types.ModuleType) and value.__name__ == f"{__name__}.train":
+            value = value.train
+        super().__setattr__(name, value)
+
+
+sys.modules[__name__].__class__ = _Package

@@ -71,12 +71,10 @@ are in :mod:`course_lib.viz.plots` (:func:`~course_lib.viz.plots.plot_es_fitness
 :func:`~course_lib.viz.plots.plot_es_progress`).
 """
 
-from .algorithm import ESTD3, SearchState, as_es_td3, step_budget
-from .cem import UPDATE_METHODS, DiagonalCEM, cem_weights, decay_damping, elite_size, select_elite, update_distribution
-from .options import ES_CRITERIA, RETURNED_POLICIES, ESTrainingOptions
-from .problem import bias_mask, initial_variance
-from .result import ESResult, es_criterion_value
-from .trainer import ES_CHECKPOINT_FILES, ESTrainer, GenerationMonitor, effective_options, train_es
+from __future__ import annotations
+
+import importlib
+import pkgutil
 
 __all__ = [
     "UPDATE_METHODS",
@@ -103,3 +101,40 @@ __all__ = [
     "train_es",
     "update_distribution",
 ]
+
+#: Each name of :data:`__all__` and the module (of this package) it is imported from: they load at
+#: their first use (PEP 562), so that an evaluation worker, which imports
+#: :mod:`~course_lib.training.es_rl.evaluators` (and :mod:`~course_lib.training.es_rl.runner`), imports
+#: neither the ES loop (:mod:`~course_lib.training.es_rl.algorithm`, :mod:`~course_lib.training.es_rl.trainer`)
+#: nor the SB3 training code they import.
+_LAZY = {
+    **dict.fromkeys(("ESTD3", "SearchState", "as_es_td3", "step_budget"), "algorithm"),
+    **dict.fromkeys(
+        ("UPDATE_METHODS", "DiagonalCEM", "cem_weights", "decay_damping", "elite_size", "select_elite", "update_distribution"),
+        "cem",
+    ),
+    **dict.fromkeys(("ES_CRITERIA", "RETURNED_POLICIES", "ESTrainingOptions"), "options"),
+    **dict.fromkeys(("bias_mask", "initial_variance"), "problem"),
+    **dict.fromkeys(("ESResult", "es_criterion_value"), "result"),
+    **dict.fromkeys(("ES_CHECKPOINT_FILES", "ESTrainer", "GenerationMonitor", "effective_options", "train_es"), "trainer"),
+}
+assert set(_LAZY) == set(__all__)
+
+
+def __getattr__(name: str):
+    if name in _LAZY:
+        value = getattr(importlib.import_module(f".{_LAZY[name]}", __name__), name)
+    elif name in _submodules():  # a submodule used as an attribute before anything imported it
+        value = importlib.import_module(f".{name}", __name__)
+    else:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    globals()[name] = value  # found here from now on
+    return value
+
+
+def _submodules() -> set[str]:
+    return {info.name for info in pkgutil.iter_modules(__path__)}
+
+
+def __dir__() -> list[str]:
+    return sorted({*globals(), *__all__, *_submodules()})

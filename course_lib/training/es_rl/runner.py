@@ -1,14 +1,20 @@
 """What every evaluation worker runs, whatever the backend: the env factory it builds its env
-from (:class:`EnvMaker`, :func:`make_env_fn`, sent by value where needed), the actor copy it
-acts with (:func:`actor_copy`, as bytes on the way), and :class:`PolicyRunner`, which runs the
-greedy episodes of a parameter vector and returns their returns and :class:`Transitions`."""
+from (:func:`make_env_fn`: a lesson's :class:`~course_lib.envs.EnvMaker`, ``lesson.env_maker(...)``,
+the one an env id names, or a callable, sent by value where needed), the actor copy it acts with
+(:func:`actor_copy`, as bytes on the way), and :class:`PolicyRunner`, which runs the greedy
+episodes of a parameter vector and returns their returns and :class:`Transitions`.
+
+A worker imports this module, :mod:`~course_lib.training.es_rl.evaluators` (or
+:mod:`~course_lib.training.es_rl.ray_backend`), :mod:`course_lib.envs` and
+:mod:`course_lib.episodes`, and what its actor is made of (torch, the actor's SB3 and course
+classes); nothing of the lessons, and nothing of the training code beside them
+(``tests/test_es_rl.py`` checks a worker of the process pool)."""
 
 from __future__ import annotations
 
 import copy
 import io
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
 from typing import NamedTuple
 
 import gymnasium as gym
@@ -16,31 +22,21 @@ import numpy as np
 import torch as th
 from torch.nn.utils import vector_to_parameters
 
+from ...envs import EnvMaker
 from ...episodes import run_episode
 
 __all__ = ["EnvMaker", "Transitions", "PolicyRunner", "make_env_fn", "actor_copy"]
 
 
 # ----------------------------------------------------------------------------- environments
-@dataclass(frozen=True)
-class EnvMaker:
-    """A picklable zero-argument env factory: ``gym.make(env_id, **kwargs)``.
-
-    Importing this module imports :mod:`course_lib`, which registers the course's env ids, so
-    ``"course_lib/..."`` ids work in fresh worker processes too.
-    """
-
-    env_id: str
-    kwargs: dict = field(default_factory=dict)
-
-    def __call__(self) -> gym.Env:
-        return gym.make(self.env_id, **self.kwargs)
-
-
 def make_env_fn(env_fn: str | Callable[[], gym.Env], env_kwargs: dict | None = None) -> Callable[[], gym.Env]:
-    """A zero-argument env factory from a gym env id (and its kwargs) or a callable."""
+    """A zero-argument env factory from a gym env id and its kwargs (an :class:`EnvMaker`), an
+    :class:`EnvMaker` (a lesson's ``env_maker(...)``; ``env_kwargs`` go on top of its own), or a
+    callable, which is returned as it is."""
     if isinstance(env_fn, str):
         return EnvMaker(env_fn, dict(env_kwargs or {}))
+    if isinstance(env_fn, EnvMaker):
+        return EnvMaker(env_fn.env_id, {**env_fn.kwargs, **(env_kwargs or {})}) if env_kwargs else env_fn
     if isinstance(env_fn, gym.Env):
         raise TypeError(
             "Pass a zero-argument callable that makes the env (or its gym id), not an env instance: "
@@ -49,7 +45,7 @@ def make_env_fn(env_fn: str | Callable[[], gym.Env], env_kwargs: dict | None = N
     if not callable(env_fn):
         raise TypeError(f"env_fn must be a gym env id or a zero-argument callable, got {type(env_fn).__name__}.")
     if env_kwargs:
-        raise ValueError("env_kwargs go with an env id; bind them into your callable instead (functools.partial).")
+        raise ValueError("env_kwargs go with an env id or an EnvMaker; bind them into your callable instead (functools.partial).")
     return env_fn
 
 

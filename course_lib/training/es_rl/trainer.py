@@ -36,7 +36,7 @@ from .algorithm import SearchState, as_es_td3, step_budget
 from .options import RETURNED_POLICIES, ESTrainingOptions
 from .problem import acting_with, actor_vector, episode_seeds, improve_half, load_actor_vector, num_parameters
 from .result import ESResult
-from .workers import make_env_fn
+from .runner import EnvMaker, make_env_fn
 
 __all__ = ["ES_CHECKPOINT_FILES", "ESTrainer", "GenerationMonitor", "effective_options", "train_es"]
 
@@ -173,12 +173,15 @@ class ESTrainer:
     agent : stable_baselines3.TD3
         Built by :func:`course_lib.agents.build_agent`; trained in place. Its actor is the
         template of every individual and its replay buffer is the shared buffer.
-    env_fn : str or callable
-        A gym env id (with ``env_kwargs``) or a zero-argument callable that makes the env;
-        each evaluation worker builds its own. Must pickle for the parallel backends. For an id
-        whose registered time limit is shorter than ``options.max_steps_per_episode``, the
-        search's envs get that many steps (``max_episode_steps``), so actors can be scored over
-        longer episodes than the registration's.
+    env_fn : str, EnvMaker or callable
+        A lesson's env factory (``lesson.env_maker(**kwargs)``, a
+        :class:`~course_lib.envs.EnvMaker`: the env of its ``make_env(**kwargs)``), a gym env id
+        (with ``env_kwargs``) or a zero-argument callable that makes the env; each evaluation
+        worker builds its own. Must pickle for the parallel backends. For an id or an
+        :class:`~course_lib.envs.EnvMaker` whose registered time limit is shorter than
+        ``options.max_steps_per_episode`` (and whose keywords set none), the search's envs get
+        that many steps (``max_episode_steps``), so actors can be scored over longer episodes than
+        the registration's.
     options : ESTrainingOptions
     checkpoint_dir : path, optional
         Where checkpoints (agent, replay buffer, distribution, history) go every
@@ -220,11 +223,12 @@ class ESTrainer:
         if stop_condition is not None and not callable(stop_condition):
             raise TypeError("stop_condition must be a callable stop_condition(agent) -> (passed, report), or None.")
         self.agent = agent
-        if isinstance(env_fn, str):
-            limit = gym.spec(env_fn).max_episode_steps
-            if limit is not None and options.max_steps_per_episode > limit:
-                env_kwargs = {"max_episode_steps": options.max_steps_per_episode, **(env_kwargs or {})}
-        self.env_fn = make_env_fn(env_fn, env_kwargs)
+        env_fn = make_env_fn(env_fn, env_kwargs)
+        if isinstance(env_fn, EnvMaker):  # an env id or a lesson's env_maker(...): its registered time limit
+            limit = gym.spec(env_fn.env_id).max_episode_steps
+            if limit is not None and options.max_steps_per_episode > limit and "max_episode_steps" not in env_fn.kwargs:
+                env_fn = EnvMaker(env_fn.env_id, {"max_episode_steps": options.max_steps_per_episode, **env_fn.kwargs})
+        self.env_fn = env_fn
         self.options = options
         self.checkpoint_dir = pathlib.Path(checkpoint_dir) if checkpoint_dir else None
         self.stop_condition = stop_condition
