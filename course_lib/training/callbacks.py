@@ -32,6 +32,7 @@ from .checkpoints import (
 )
 from .options import CommonOptions, Evaluator, TrainingOptions
 from .results import CONDITION_HOLDS, RunResult, TrainingResult
+from .sb3_internals import store_last_transition
 
 __all__ = ["RunMonitor", "TrainingMonitor", "evaluate_policy_returns", "CHECKPOINT_FILES"]
 
@@ -309,12 +310,8 @@ class TrainingMonitor(RunMonitor):
         log.dump(self.num_timesteps)
         if not go_on and getattr(self.model, "replay_buffer", None) is not None:
             # SB3 stores a step's transition only after on_step returns True; store this last one
-            # with SB3's own method, so that neither the buffer nor the final checkpoint loses it.
-            # (The one use of a private SB3 name in the callbacks: SB3 has no public one for it.)
-            loc = self.locals
-            self.model._store_transition(
-                self.model.replay_buffer, loc["buffer_actions"], loc["new_obs"], loc["rewards"], loc["dones"], loc["infos"]
-            )
+            # as SB3 does, so that neither the buffer nor the final checkpoint loses it.
+            store_last_transition(self.model, self.locals)
         return go_on
 
     def ask_stop_condition(self) -> bool:

@@ -16,6 +16,7 @@ import torch as th
 
 from .checkpoint_data import load_replay_buffer
 from .checkpoint_files import CheckpointError, unreadable
+from .sb3_internals import extra_torch_variables, set_update_counters, update_counters
 
 
 # ----------------------------------------------------------------------------- the agent
@@ -30,12 +31,6 @@ def _optimizers(agent) -> dict[str, th.optim.Optimizer]:
     return found
 
 
-def _torch_variables(agent) -> list[str]:
-    # SB3's own list of the tensors it saves beside the state dicts (SAC's log_ent_coef): the
-    # method subclasses override to say what `save` keeps, read here for the same purpose.
-    return list(agent._get_torch_save_params()[1])
-
-
 def save_agent_state(agent, path) -> None:
     """Write what training needs of ``agent`` to ``path`` with ``torch.save``: the state dicts
     SB3 saves (policy, optimisers: ``agent.get_parameters()``), its extra tensors (SAC's
@@ -44,12 +39,8 @@ def save_agent_state(agent, path) -> None:
     record = {
         "policy_class": type(agent.policy).__name__,
         "parameters": agent.get_parameters(),
-        "variables": {name: _getattr_path(agent, name).detach().clone() for name in _torch_variables(agent)},
-        "counters": {
-            "num_timesteps": int(agent.num_timesteps),
-            "n_updates": int(getattr(agent, "_n_updates", 0)),
-            "episode_num": int(getattr(agent, "_episode_num", 0)),
-        },
+        "variables": {name: _getattr_path(agent, name).detach().clone() for name in extra_torch_variables(agent)},
+        "counters": {"num_timesteps": int(agent.num_timesteps), **update_counters(agent)},
     }
     th.save(record, path)
 
@@ -101,11 +92,9 @@ def restore_agent(agent, path, replay_buffer=None):
         for name, value in variables.items():
             _getattr_path(agent, name).copy_(value)
     agent.num_timesteps = int(counters["num_timesteps"])
-    # SB3 keeps its update and episode counts in private attributes and offers no setter; this
-    # is the one place that writes them. The update count decides on which updates TD3 also
-    # trains the actor (policy_delay), so a resumed run needs it to continue as it would have.
-    agent._n_updates = int(counters["n_updates"])
-    agent._episode_num = int(counters["episode_num"])
+    # SB3's update and episode counts, which it offers no setter for (see sb3_internals): the
+    # update count decides on which updates TD3 also trains the actor (policy_delay)
+    set_update_counters(agent, counters["n_updates"], counters["episode_num"])
     if replay_buffer is not None:
         replay_buffer = pathlib.Path(replay_buffer)
         if getattr(agent, "replay_buffer", None) is None:

@@ -6,6 +6,7 @@ evaluation step in ``num_timesteps``, fills the agent's own replay buffer and tr
 TD3's own ``train``; callbacks see each generation through ``on_rollout_start`` and ``on_step``
 (the generation's record is ``locals["record"]``). Where the search stands (the distribution,
 its random generator, the best actor) is a :class:`SearchState`, kept apart from the networks.
+The private SB3 names this needs are used through :mod:`course_lib.training.sb3_internals`.
 
 A TD3 (or DDPG) agent built by :func:`course_lib.agents.build_agent` trains as an ESTD3 inside
 :func:`as_es_td3` (a view of the agent's own state, its class untouched), which is how
@@ -22,6 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 from stable_baselines3 import TD3
 
+from ..sb3_internals import count_episodes, excluded_save_params, setup_learn, update_progress_remaining
 from .cem import DiagonalCEM
 from .options import RETURNED_POLICIES, ESTrainingOptions
 from .problem import actor_vector, episode_seeds, improve_half, initial_variance, store_transitions
@@ -172,8 +174,8 @@ class ESTD3(TD3):
         self._pending = None  # the evaluation of the next generation's actors, when sent out ahead
         self._local = None  # in learn(): the evaluator of this process, for the TD3 actor's episodes
 
-    def _excluded_save_params(self) -> list[str]:
-        return [*super()._excluded_save_params(), *_ES_ATTRIBUTES]
+    def _excluded_save_params(self) -> list[str]:  # SB3's hook for what save() leaves out
+        return excluded_save_params(ESTD3, self, _ES_ATTRIBUTES)
 
     def start_search(self) -> SearchState:
         """Start the search afresh around the actor's parameters (and seed the agent)."""
@@ -202,7 +204,7 @@ class ESTD3(TD3):
             self.set_env(self.env_fn())
         if total_timesteps is None:
             total_timesteps = max(1, step_budget(opts) - (0 if reset_num_timesteps else self.num_timesteps))
-        total_timesteps, callback = self._setup_learn(total_timesteps, callback, reset_num_timesteps, tb_log_name, progress_bar)
+        total_timesteps, callback = setup_learn(self, total_timesteps, callback, reset_num_timesteps, tb_log_name, progress_bar)
         callback.on_training_start(locals(), globals())
         evaluator = make_evaluator(
             opts.parallel_backend,
@@ -259,7 +261,7 @@ class ESTD3(TD3):
         fitness = np.array([np.mean(r) for r, _ in results], dtype=np.float64)
         steps, episodes = store_transitions(self, results)
         self.num_timesteps += steps
-        self._episode_num += episodes
+        count_episodes(self, episodes)
 
         pool = len(candidates) if opts.inject_rl_actor else P
         order = search.cem.tell(candidates[:pool], fitness[:pool])
@@ -315,7 +317,7 @@ class ESTD3(TD3):
             return 0, math.nan, math.nan
         per_epoch = opts.gradient_steps_per_epoch or max(1, math.ceil(new_steps / batch))
         n = opts.train_epochs * per_epoch
-        self._update_current_progress_remaining(self.num_timesteps, self._total_timesteps)  # the learning-rate schedule
+        update_progress_remaining(self)  # the learning-rate schedule
         self.train(gradient_steps=n, batch_size=batch)
         self.policy.set_training_mode(False)
         values = self.logger.name_to_value
