@@ -11,8 +11,9 @@ repository (with a copy of ``pretrained/``) and runs, there, in fresh processes:
 recorded episode with its ``qpos`` and its 3-D view, written as a static HTML page (the record's
 default recorder and trajectory); ``train --publish``, which ships the agent to the copy's
 ``pretrained/`` with its manifest entry, and then the bar tests (``tests/test_pretrained.py``: the
-manifest's and the agent's bar); the env contract tests; the browser check of the 3-D view of the
-published agent; and the benchmark's environment table. The README's list of what a fifth lesson
+manifest's and the agent's bar); the env contract tests; the browser checks of both 3-D views
+(meshcat and rerun) of the published agent; the notebook, under nbval in short mode; and the
+benchmark's environment table. The README's list of what a fifth lesson
 touches is this fixture's list of files and the published agent.
 """
 
@@ -200,17 +201,32 @@ def test_the_env_contract_tests_take_it(repo):
     assert passed == collected > 10, done.stdout[-500:]  # every contract test the biped takes, on the new env
 
 
-def test_the_browser_check_of_the_3d_view_takes_it(repo, published):
-    """The browser check of the meshcat view (headless Chromium) runs on the new lesson too, an
-    episode of its published agent: its robot drawn, framed, in the first frame. Skipped, as that
-    test is, without a Chromium."""
+def test_the_browser_checks_of_the_3d_views_take_it(repo, published):
+    """The browser checks of both 3-D views (headless Chromium) run on the new lesson too, an
+    episode of its published agent: the meshcat view with its robot drawn, framed, in the first
+    frame, and rerun's viewer showing the robot as the episode plays. Skipped, as those tests
+    are, without a Chromium."""
     from test_browser_views import CHROMIUM
 
     if CHROMIUM is None:
         pytest.skip("no Chromium on this machine (the browser checks need Debian's chromium, as .ci/run installs)")
-    done = _run(repo, "-m", "pytest", "-q", "-p", "no:cacheprovider", "tests/test_browser_views.py", "-k", "meshcat and swing")
+    done = _run(repo, "-m", "pytest", "-v", "-p", "no:cacheprovider", "tests/test_browser_views.py", "-k", "swing")
     assert done.returncode == 0, done.stdout[-3000:]
-    assert done.stdout.strip().splitlines()[-1].startswith("1 passed"), done.stdout[-500:]
+    ran = {line.split(" ")[0].split("::")[-1].split("[")[0] for line in done.stdout.splitlines() if " PASSED" in line}
+    assert ran == {
+        "test_meshcat_html_opens_framed_on_the_robot_at_its_first_frame",
+        "test_rerun_viewer_shows_the_robot_as_the_episode_plays",
+    }
+    assert " 2 passed" in done.stdout.strip().splitlines()[-1], done.stdout[-500:]
+
+
+def test_its_notebook_runs_in_short_mode(repo):
+    """The new lesson's notebook runs as the course's do, under nbval in short mode."""
+    notebook = json.loads((repo / "notebooks" / "05_swing_td3.ipynb").read_text())
+    cells = sum(cell["cell_type"] == "code" for cell in notebook["cells"])
+    done = _run(repo, "-m", "pytest", "-q", "-p", "no:cacheprovider", "notebooks/05_swing_td3.ipynb")
+    assert done.returncode == 0, done.stdout[-3000:]
+    assert done.stdout.strip().splitlines()[-1].startswith(f"{cells} passed"), done.stdout[-500:]
 
 
 def test_the_benchmark_measures_its_env(repo):
