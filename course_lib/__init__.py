@@ -12,8 +12,7 @@ caller's: :func:`configure_torch` sets the course's (the CLI, the notebooks and 
 
 from __future__ import annotations
 
-import importlib
-
+from ._lazy import lazy_names
 from .rendering import RenderingUnavailableError, configure_rendering
 
 configure_rendering()  # MuJoCo reads MUJOCO_GL when it is first imported, by the imports below
@@ -54,16 +53,4 @@ _LAZY = {
 _SUBMODULES = ("agents", "envs", "lessons", "pretrained", "rendering", "rewards", "settings", "torch_setup", "training", "viz")
 
 
-def __getattr__(name: str):
-    if name in _LAZY:
-        value = getattr(importlib.import_module(f".{_LAZY[name]}", __name__), name)
-    elif name in _SUBMODULES:
-        value = importlib.import_module(f".{name}", __name__)
-    else:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    globals()[name] = value  # found here from now on
-    return value
-
-
-def __dir__() -> list[str]:
-    return sorted({*globals(), *__all__, *_SUBMODULES})
+__getattr__, __dir__ = lazy_names(__name__, _LAZY, _SUBMODULES)

@@ -15,10 +15,10 @@ nor :mod:`~course_lib.training.callbacks` (``tests/test_es_rl.py`` checks it).
 
 from __future__ import annotations
 
-import importlib
-import pkgutil
 import sys
 import types
+
+from .._lazy import lazy_names
 
 __all__ = [
     "CRITERIA",
@@ -59,23 +59,7 @@ _LAZY = {
 assert set(_LAZY) == set(__all__)
 
 
-def __getattr__(name: str):
-    if name in _LAZY:
-        value = getattr(importlib.import_module(f".{_LAZY[name]}", __name__), name)
-    elif name in _submodules():  # a submodule used as an attribute before anything imported it
-        value = importlib.import_module(f".{name}", __name__)
-    else:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    globals()[name] = value  # found here from now on
-    return value
-
-
-def _submodules() -> set[str]:
-    return {info.name for info in pkgutil.iter_modules(__path__)}
-
-
-def __dir__() -> list[str]:
-    return sorted({*globals(), *__all__, *_submodules()})
+__getattr__, __dir__ = lazy_names(__name__, _LAZY)
 
 
 class _Package(types.ModuleType):

@@ -73,8 +73,7 @@ are in :mod:`course_lib.viz.plots` (:func:`~course_lib.viz.plots.plot_es_fitness
 
 from __future__ import annotations
 
-import importlib
-import pkgutil
+from ..._lazy import lazy_names
 
 __all__ = [
     "UPDATE_METHODS",
@@ -121,20 +120,4 @@ _LAZY = {
 assert set(_LAZY) == set(__all__)
 
 
-def __getattr__(name: str):
-    if name in _LAZY:
-        value = getattr(importlib.import_module(f".{_LAZY[name]}", __name__), name)
-    elif name in _submodules():  # a submodule used as an attribute before anything imported it
-        value = importlib.import_module(f".{name}", __name__)
-    else:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    globals()[name] = value  # found here from now on
-    return value
-
-
-def _submodules() -> set[str]:
-    return {info.name for info in pkgutil.iter_modules(__path__)}
-
-
-def __dir__() -> list[str]:
-    return sorted({*globals(), *__all__, *_submodules()})
+__getattr__, __dir__ = lazy_names(__name__, _LAZY)
