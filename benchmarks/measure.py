@@ -15,7 +15,7 @@ For each lesson in :data:`course_lib.lessons.LESSONS`, with the step counts of a
    hyperparameters read back from the built course agent, ``model.learn`` without callbacks),
    after an untimed warm-up, so that every timed step has its gradient update; at one torch
    thread, the course's agent also at two; the rounds interleaved, so a busy moment hits all.
-3. **ES-TD3** (:func:`es_timings`, an :class:`ESResult` per env of :data:`ES_CASES`): a
+3. **ES-TD3** (:func:`es_timings`, an :class:`ESResult` per case of :func:`es_cases`): a
    generation's mean wall time (population 25, in-process), and the best wall time of evaluating
    25 actors of the initial distribution by one in-process worker and by two worker processes.
 
@@ -47,7 +47,7 @@ from measure_env import (  # noqa: E402
     run_env,
     water_tank_reference,
 )
-from measure_es import ES_CASES, ESResult, es_generation_seconds, es_timings, population_evaluation_seconds  # noqa: E402
+from measure_es import DEMONSTRATION, ESResult, es_cases, es_generation_seconds, es_timings, population_evaluation_seconds  # noqa: E402
 from measure_training import (  # noqa: E402
     TrainResult,
     course_agent,
@@ -94,7 +94,8 @@ __all__ = [
     "stock_rate",
     "with_threads",
     "training_rates",
-    "ES_CASES",
+    "DEMONSTRATION",
+    "es_cases",
     "ESResult",
     "es_generation_seconds",
     "population_evaluation_seconds",
