@@ -99,7 +99,6 @@ def test_registering_again_changes_nothing_and_the_records_agree():
 
     before = {env_id: gym.spec(env_id) for env_id in ENV_CLASSES}
     course_lib.register_envs()
-    lessons.register_envs()  # the old entry point: registers nothing new, checks the records
     assert {env_id: gym.spec(env_id) for env_id in ENV_CLASSES} == before
     for lesson in lessons.LESSONS.values():
         spec = gym.spec(lesson.env_id)

@@ -1,6 +1,6 @@
 """The lessons, one record each (:class:`Lesson`): the CLI, README table, benchmarks, tests and
 notebooks all read them. A record names its env by id; :mod:`course_lib.envs` registers the
-envs (the lessons play no part in it), and :func:`register_envs` checks the records against it.
+envs (the lessons play no part in it), and :func:`env_specs` lists what the records say of them.
 
 A lesson module defines its records at its end and lists them in ``LESSON_RECORDS``; they are
 collected here from every module of this package, in notebook order.
@@ -11,12 +11,10 @@ from __future__ import annotations
 import importlib
 import pkgutil
 
-import gymnasium as gym
-
-from .. import envs
+from .. import envs  # noqa: F401  (importing it registers every course env)
 from .record import WALKING_BAR, Bar, Lesson
 
-__all__ = ["Bar", "Lesson", "WALKING_BAR", "LESSONS", "env_specs", "get_lesson", "published_lessons", "register_envs"]
+__all__ = ["Bar", "Lesson", "WALKING_BAR", "LESSONS", "env_specs", "get_lesson", "published_lessons"]
 
 
 def _collect() -> dict[str, Lesson]:
@@ -54,17 +52,3 @@ def env_specs() -> dict[str, tuple[str, int]]:
         if specs.setdefault(lesson.env_id, spec) != spec:
             raise RuntimeError(f"lessons disagree on {lesson.env_id}: {specs[lesson.env_id]} and {spec} ({lesson.name}).")
     return specs
-
-
-def register_envs() -> None:
-    """Kept for callers of old: the envs register themselves when :mod:`course_lib.envs` is
-    imported (:func:`course_lib.envs.register_envs`, idempotent, is called again here). Then
-    checks that every lesson's record agrees with its env's registration (entry point and time
-    limit): a ``RuntimeError`` that names the lesson otherwise."""
-    envs.register_envs()
-    for env_id, spec in env_specs().items():
-        registered = gym.spec(env_id) if env_id in gym.registry else None
-        if registered is None or (registered.entry_point, registered.max_episode_steps) != spec:
-            found = None if registered is None else (registered.entry_point, registered.max_episode_steps)
-            names = ", ".join(lesson.name for lesson in LESSONS.values() if lesson.env_id == env_id)
-            raise RuntimeError(f"the record of {names} says {env_id} is {spec}; course_lib.envs registers {found}.")
