@@ -3,6 +3,7 @@ first update on, after SB3's schedule has set its shared rate, and after save an
 
 import gymnasium as gym
 import pytest
+import torch
 from stable_baselines3 import SAC, TD3
 from torch import nn
 
@@ -84,3 +85,28 @@ def test_the_training_mode_switch_sets_the_flags_sb3s_switch_sets(algorithm):
     policy.actor.add_module("own", _OwnTrain())
     policy.set_training_mode(False)
     assert policy.actor.own.calls == 1 and not policy.actor.own.training  # SB3's way, through the module's own train
+
+
+@pytest.mark.parametrize("algorithm", ["td3", "sac"])
+def test_the_gradient_threshold_is_a_constructor_argument_that_load_restores(algorithm, tmp_path):
+    from course_lib.agents.gradients import _HOOK_ATTR
+
+    config = {**CONFIG, "gradient_threshold": 0.5}
+    agent = build_agent(algorithm, gym.make("Pendulum-v1"), config=config, seed=0)
+    assert agent.gradient_threshold == 0.5
+    for optimiser in (agent.actor.optimizer, agent.critic.optimizer):
+        assert getattr(optimiser, _HOOK_ATTR, None) is not None
+    agent.save(tmp_path / "agent.zip")
+    loaded = ALGORITHMS[algorithm].load(tmp_path / "agent.zip")  # SB3's own load, nothing of the course's after it
+    assert loaded.gradient_threshold == 0.5
+    for optimiser in (loaded.actor.optimizer, loaded.critic.optimizer):
+        assert getattr(optimiser, _HOOK_ATTR, None) is not None
+    with torch.no_grad():
+        for p in loaded.actor.parameters():
+            p.grad = torch.full_like(p, 10.0)
+    loaded.actor.optimizer.step()  # the hook clips every gradient to norm 0.5 first
+    assert all(float(p.grad.norm()) == pytest.approx(0.5, rel=1e-5) for p in loaded.actor.parameters())
+    unclipped = build_agent(algorithm, gym.make("Pendulum-v1"), config={**CONFIG, "gradient_threshold": None}, seed=0)
+    assert unclipped.gradient_threshold is None and getattr(unclipped.actor.optimizer, _HOOK_ATTR, None) is None
+    with pytest.raises(ValueError, match="gradient threshold must be a positive number"):
+        ALGORITHMS[algorithm]("MlpPolicy", gym.make("Pendulum-v1"), gradient_threshold=-1.0)

@@ -1,16 +1,25 @@
-"""The course's SB3 algorithms: SB3's TD3, DDPG and SAC with separate actor and critic rates.
+"""The course's SB3 algorithms: SB3's TD3, DDPG and SAC with separate actor and critic rates
+and the original's per-parameter gradient threshold.
 
 The original toolbox gives the actor and the critic each its own learning rate; SB3 sets one
 rate, from its schedule, on every optimiser at the start of each ``train`` call
 (``_update_learning_rate``). These subclasses take ``actor_learning_rate`` and
 ``critic_learning_rate`` as constructor arguments and override that method to give each
-optimiser its own fixed rate afterwards (``None``: SB3's shared rate). SB3 saves and loads them
-with the rest of the model's attributes, so a loaded agent keeps its rates.
+optimiser its own fixed rate afterwards (``None``: SB3's shared rate). They also take
+``gradient_threshold`` (the toolbox's ``GradientThreshold``: each parameter's gradient clipped to
+that L2 norm before every optimiser step, :mod:`.gradients`; ``None``: no clip), attached to the
+optimisers whenever SB3 sets the model up. SB3 saves and loads all three with the rest of the
+model's attributes and sets a loaded model up again, so a loaded agent keeps its rates and its
+threshold.
 """
 
 from __future__ import annotations
 
+import math
+
 from stable_baselines3 import DDPG, SAC, TD3
+
+from .gradients import apply_gradient_threshold
 
 __all__ = ["CourseDDPG", "CourseSAC", "CourseTD3", "SeparateLearningRates"]
 
@@ -18,17 +27,30 @@ __all__ = ["CourseDDPG", "CourseSAC", "CourseTD3", "SeparateLearningRates"]
 class SeparateLearningRates:
     """Mixin for an SB3 actor-critic algorithm: ``actor_learning_rate`` on the actor's optimiser
     and ``critic_learning_rate`` on the critics' (SAC's entropy coefficient keeps SB3's rate,
-    ``learning_rate``). Put it before the SB3 class: ``class CourseTD3(SeparateLearningRates, TD3)``."""
+    ``learning_rate``), and ``gradient_threshold`` on both. Put it before the SB3 class:
+    ``class CourseTD3(SeparateLearningRates, TD3)``."""
 
     actor_learning_rate: float | None = None  # class defaults: a model saved without them loads with SB3's shared rate
     critic_learning_rate: float | None = None
+    gradient_threshold: float | None = None  # and without a gradient threshold
 
-    def __init__(self, *args, actor_learning_rate: float | None = None, critic_learning_rate: float | None = None, **kwargs):
+    def __init__(
+        self,
+        *args,
+        actor_learning_rate: float | None = None,
+        critic_learning_rate: float | None = None,
+        gradient_threshold: float | None = None,
+        **kwargs,
+    ):
         for name, rate in (("actor", actor_learning_rate), ("critic", critic_learning_rate)):
             if rate is not None and not (isinstance(rate, (int, float)) and rate > 0):
                 raise ValueError(f"The {name} learning rate must be a positive number or None, got {rate!r}.")
+        if gradient_threshold is not None and not (isinstance(gradient_threshold, (int, float)) and gradient_threshold > 0):
+            raise ValueError(f"The gradient threshold must be a positive number or None, got {gradient_threshold!r}.")
         self.actor_learning_rate = None if actor_learning_rate is None else float(actor_learning_rate)
         self.critic_learning_rate = None if critic_learning_rate is None else float(critic_learning_rate)
+        finite = gradient_threshold is not None and not math.isinf(gradient_threshold)
+        self.gradient_threshold = float(gradient_threshold) if finite else None
         super().__init__(*args, **kwargs)
 
     def _own_rates(self) -> list:
@@ -44,6 +66,7 @@ class SeparateLearningRates:
     def _setup_model(self) -> None:
         super()._setup_model()
         self._set_own_rates()  # from the start (and after load, which sets the model up again)
+        apply_gradient_threshold(self, self.gradient_threshold)  # on the optimisers SB3 has just built
 
     def _update_learning_rate(self, optimizers) -> None:
         super()._update_learning_rate(optimizers)  # SB3's schedule (and its log entry), then each network's own

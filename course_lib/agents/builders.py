@@ -137,6 +137,7 @@ def build_agent(
         u = env.unwrapped
         dt = getattr(u, "SAMPLE_TIME", None) or getattr(u, "Ts", None)  # the agent's sample time (s)
         agent_kwargs["action_noise"] = _exploration_noise(config["exploration"], env.action_space, dt)
+    agent_kwargs["gradient_threshold"] = config.get("gradient_threshold", 1.0)
     model = ALGORITHMS[algorithm](
         _POLICIES[algorithm], env, policy_kwargs=policy_kwargs, seed=seed, verbose=verbose, device=device, **agent_kwargs
     )
@@ -154,7 +155,7 @@ def build_agent(
     for name, factor in l2.items():
         for group in getattr(model, name).optimizer.param_groups:
             group["weight_decay"] = float(factor)  # Adam's L2 term: the original's L2RegularizationFactor
-    return configure_loaded(model, config.get("gradient_threshold", 1.0))
+    return model
 
 
 def _networks(model) -> list[th.nn.Module]:
@@ -206,9 +207,11 @@ SAVED = "saved"
 
 
 def configure_loaded(model, gradient_threshold=SAVED):
-    """Re-attach the per-parameter gradient threshold after ``load`` (:data:`SAVED`: the one the
-    model was saved with, else 1.0; ``None``: none); the learning rates are the model's own
-    (:mod:`.algorithms`)."""
+    """``model`` (loaded by SB3's ``load``) with the per-parameter gradient threshold
+    (:data:`SAVED`: the one the model was saved with, else 1.0; ``None``: none). The course's
+    algorithms (:mod:`.algorithms`) attach their saved threshold and rates on ``load`` themselves;
+    this also serves a model of SB3's own classes, and a model saved before the threshold was a
+    constructor argument."""
     if isinstance(gradient_threshold, str) and gradient_threshold == SAVED:
         gradient_threshold = getattr(model, "gradient_threshold", 1.0)
     apply_gradient_threshold(model, gradient_threshold)
