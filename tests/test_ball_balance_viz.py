@@ -15,7 +15,7 @@ from matplotlib.patches import Circle, Rectangle
 
 import course_lib  # noqa: F401  (registers the envs)
 from course_lib.lessons import ball_balance as bb
-from course_lib.lessons import common
+from course_lib.lessons import ball_balance_figures, common
 from course_lib.viz import plots
 from course_lib.viz.meshcat_viz import MeshcatScene
 from course_lib.viz.rerun_viz import log_episode, read_rrd
@@ -173,7 +173,7 @@ def by_gid(ax, gid):
 def test_plot_ball_path(env, recorded):
     run, _ = recorded
     h = env.unwrapped.plate_half_size
-    fig = plots.plot_ball_path(run, h)
+    fig = ball_balance_figures.plot_ball_path(run, h)
     ax = fig.axes[0]
     (plate,) = by_gid(ax, "plate")
     assert isinstance(plate, Rectangle) and plate.get_width() == pytest.approx(200 * h)  # cm
@@ -184,14 +184,14 @@ def test_plot_ball_path(env, recorded):
     (start,), (end,) = by_gid(ax, "start"), by_gid(ax, "end")
     np.testing.assert_allclose(start.get_xydata()[0], 100 * np.asarray(START), atol=1e-4)
     np.testing.assert_allclose(end.get_xydata()[0], 100 * run["ball_xy"][-1])
-    fig2 = plots.plot_ball_path({"a": run, "b": run}, h)
+    fig2 = ball_balance_figures.plot_ball_path({"a": run, "b": run}, h)
     assert len(by_gid(fig2.axes[0], "path")) == 2
     matplotlib.pyplot.close("all")
 
 
 def test_plot_reward_terms(recorded):
     run, _ = recorded
-    fig = plots.plot_reward_terms(run)
+    fig = ball_balance_figures.plot_reward_terms(run)
     top, bottom = fig.axes
     for ax in (top, bottom):  # the signed terms and the reward, the bottom zoomed in on the penalties
         lines = {line.get_gid(): line for line in ax.lines if line.get_gid()}
@@ -208,7 +208,7 @@ def test_plot_reward_terms(recorded):
 
 def test_plot_joint_signals(recorded):
     run, _ = recorded
-    fig = plots.plot_joint_signals(run)
+    fig = ball_balance_figures.plot_joint_signals(run)
     angles, torques = fig.axes
     assert len(angles.lines) == 2 and len(torques.lines) == 2
     q6 = np.degrees(np.arctan2(run["obs"][:, 0], run["obs"][:, 1]))
@@ -218,7 +218,7 @@ def test_plot_joint_signals(recorded):
 
 def test_plot_drop_test():
     result = bb.drop_test(height=0.1, duration=0.5)
-    fig = plots.plot_drop_test(result)
+    fig = ball_balance_figures.plot_drop_test(result)
     ax = fig.axes[0]
     (gap,) = by_gid(ax, "gap")
     assert len(gap.get_xdata()) == len(result["t"])

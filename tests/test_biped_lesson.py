@@ -13,8 +13,9 @@ import pytest  # noqa: E402
 import course_lib  # noqa: E402, F401
 from course_lib.envs.biped import JOINTS, BipedWalkEnv  # noqa: E402
 from course_lib.lessons import biped  # noqa: E402
+from course_lib.lessons.biped_figures import plot_cumulative_reward  # noqa: E402
 from course_lib.training import ESResult, ESTrainingOptions, TrainingResult  # noqa: E402
-from course_lib.viz.plots import plot_cumulative_reward, plot_es_progress, plot_learning_curves  # noqa: E402
+from course_lib.viz.plots import plot_es_progress, plot_learning_curves  # noqa: E402
 
 
 @pytest.fixture(scope="module")

@@ -170,13 +170,42 @@ def test_es_loop_diagram_has_the_cem_rl_step_only_when_asked():
 
 
 def test_plots_return_figures():
+    from course_lib.lessons import ball_balance_figures, walking_figures, watertank_figures
     from course_lib.viz import plots
 
-    assert plots.plot_tank_schematic().axes
-    assert plots.plot_reset_positions(ball_balance.reset_positions(20), 0.125, reset_range=0.1).axes
+    assert watertank_figures.plot_tank_schematic().axes
+    assert ball_balance_figures.plot_reset_positions(ball_balance.reset_positions(20), 0.125, reset_range=0.1).axes
     assert plots.show_images({"a": np.zeros((4, 6, 3)), "b": np.ones((4, 6, 3))}).axes
     assert plots.plot_noise(np.zeros((10, 3)), 0.025).axes
-    assert plots.plot_push_test({"force_N": [0, 10], "recovery_rate": [1.0, 0.5]}).axes
+    assert walking_figures.plot_push_test({"force_N": [0, 10], "recovery_rate": [1.0, 0.5]}).axes
+
+
+def test_viz_imports_no_env_and_no_lesson_and_the_lessons_import_no_figures():
+    """A lesson's own figures are beside it (``lessons/<lesson>_figures.py``); viz draws no lesson's."""
+    import ast
+    import pathlib
+    import subprocess
+    import sys
+
+    import course_lib.viz
+
+    below = ("course_lib.envs", "course_lib.lessons")
+    for path in sorted(pathlib.Path(course_lib.viz.__file__).parent.glob("*.py")):
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.ImportFrom):
+                package = ("", "course_lib.viz", "course_lib")[node.level]
+                base = ".".join(filter(None, (package, node.module)))
+                names = [base] + [f"{base}.{alias.name}" for alias in node.names]
+            elif isinstance(node, ast.Import):
+                names = [alias.name for alias in node.names]
+            else:
+                continue
+            assert not [n for n in names if n.startswith(below)], f"{path.name}:{node.lineno} imports {names}"
+    code = (
+        "import sys, course_lib.lessons; "
+        "print(sorted(m for m in sys.modules if m.endswith('_figures') or m.startswith(('course_lib.viz', 'matplotlib'))))"
+    )
+    assert subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.strip() == "[]"
 
 
 def test_reset_positions_lie_in_the_reset_range():

@@ -11,7 +11,7 @@ import pytest  # noqa: E402
 import course_lib  # noqa: E402, F401
 from course_lib.envs.quadruped import JOINTS, stand_pd_action  # noqa: E402
 from course_lib.lessons import LESSONS, quadruped  # noqa: E402
-from course_lib.viz.plots import plot_gait, plot_reward_breakdown  # noqa: E402
+from course_lib.lessons.quadruped_figures import plot_gait, plot_reward_breakdown  # noqa: E402
 
 
 class PDStander:

@@ -13,7 +13,8 @@ import pytest  # noqa: E402
 
 from course_lib.lessons import quadruped  # noqa: E402
 from course_lib.lessons.common import comparison_table  # noqa: E402
-from course_lib.viz.plots import REWARD_DESIGN_MEASURES, plot_reward_design, plot_training  # noqa: E402
+from course_lib.lessons.walking_figures import REWARD_DESIGN_MEASURES, plot_reward_design  # noqa: E402
+from course_lib.viz.plots import plot_training  # noqa: E402
 
 SCORE_KEYS = {
     "falls",

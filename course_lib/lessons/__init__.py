@@ -3,7 +3,9 @@ notebooks all read them. A record names its env by id; :mod:`course_lib.envs` re
 envs (the lessons play no part in it), and :func:`env_specs` lists what the records say of them.
 
 A lesson module defines its records at its end and lists them in ``LESSON_RECORDS``; they are
-collected here from every module of this package, in notebook order.
+collected here from every module of this package, in notebook order. A lesson's figures are in
+its ``<lesson>_figures`` module beside it (matplotlib, on :mod:`course_lib.viz`'s axes), which
+holds no record and is not imported here: the lesson imports it when it draws.
 """
 
 from __future__ import annotations
@@ -20,6 +22,8 @@ __all__ = ["Bar", "Lesson", "WALKING_BAR", "LESSONS", "env_specs", "get_lesson",
 def _collect() -> dict[str, Lesson]:
     records: list[Lesson] = []
     for info in pkgutil.iter_modules(__path__):
+        if info.name.endswith("_figures"):
+            continue  # figures only, imported when drawn
         module = importlib.import_module(f"{__name__}.{info.name}")
         records.extend(getattr(module, "LESSON_RECORDS", ()))
     names = [r.name for r in records]

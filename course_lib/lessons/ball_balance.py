@@ -379,7 +379,7 @@ class BallBalanceLesson(Lesson):
 
     def plot_run(self, run: dict):
         """The lesson's figure of one :meth:`simulate` episode: the ball's path on the plate."""
-        from ..viz.plots import plot_ball_path
+        from .ball_balance_figures import plot_ball_path
 
         return plot_ball_path(run, KinovaBallBalanceEnv.PLATE_HALF_SIZE)
 

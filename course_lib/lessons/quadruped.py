@@ -285,8 +285,8 @@ class QuadrupedLesson(WalkingLesson):
 
     def plot_run(self, run: dict):
         """The lesson's figure of one :meth:`simulate` episode: the gait (height, pitch, speed,
-        torques; :func:`~course_lib.viz.plots.plot_gait`)."""
-        from ..viz.plots import plot_gait
+        torques; :func:`~course_lib.lessons.quadruped_figures.plot_gait`)."""
+        from .quadruped_figures import plot_gait
 
         return plot_gait(run)
 

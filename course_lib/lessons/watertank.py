@@ -145,7 +145,7 @@ class WaterTankLesson(Lesson):
     def plot_run(self, run: dict):
         """The lesson's figure of one :meth:`simulate` episode: the step response in the band of
         the bar's requirement (:meth:`requirement`)."""
-        from ..viz.plots import plot_step_response
+        from .watertank_figures import plot_step_response
 
         return plot_step_response(run, self.requirement())
 

@@ -1,6 +1,7 @@
 """The reward and its signed terms: one episode's reward and every term it is the sum of
-(:func:`plot_reward_sum`, checked to add up), each lesson's view of them, and rewards compared
-(:func:`plot_reward_design`, :func:`plot_two_rewards`)."""
+(:func:`plot_reward_sum`, checked to add up), and rewards of one episode compared
+(:func:`plot_two_rewards`). Each lesson's own view of its terms is beside the lesson
+(``course_lib/lessons/<lesson>_figures.py``)."""
 
 from __future__ import annotations
 
@@ -148,130 +149,6 @@ def plot_reward_sum(run: dict, terms, view: str = "both", ax=None, title: str | 
     ax.set_title(title, fontsize=10)
     if own:
         fig.set_layout_engine("constrained")  # room for the legend outside the axes
-    return fig
-
-
-# ----------------------------------------------------------------------------------------------
-# Each lesson's reward terms
-# ----------------------------------------------------------------------------------------------
-
-
-def plot_reward_terms(run: dict, title: str | None = None):
-    """Lesson 1's reward per step, ``R = R_ball - R_plate - R_control``, as the env's signed terms
-    ``ball_reward`` (``R_ball``), ``plate_penalty`` (``-R_plate``) and ``control_penalty``
-    (``-R_control``) and the reward, their sum (:func:`plot_reward_sum`'s per-step view).
-
-    Top: all of them; bottom: the same lines, the vertical axis zoomed in on the two penalties,
-    which are much smaller. ``run`` is a recorded episode of the lesson's ``simulate``.
-    """
-    from ..envs.kinova_ball_balance import KinovaBallBalanceEnv
-
-    series = reward_terms_of(run, KinovaBallBalanceEnv.REWARD_TERMS)
-    penalties = [term for term, values in series.items() if np.all(values <= 0.0)]  # never add to the reward
-    reward = np.asarray(run["reward"], dtype=float).reshape(-1)
-    t = np.asarray(run["t"], dtype=float)[1:]  # the reward of step k arrives at t[k + 1]
-    fig, (top, bottom) = _two_rows()
-    _draw_reward_view(top, t, series, reward, cumulative=False)
-    _draw_reward_view(bottom, t, series, reward, cumulative=False, legend=False)
-    low = min(-0.05, *(float(np.min(v, initial=0.0)) - 0.05 for v in (reward, *series.values())))
-    top.set(ylim=(low, 1.05))
-    deepest = min((float(np.min(series[p], initial=0.0)) for p in penalties), default=0.0)
-    span = max(-deepest, 1e-6)
-    bottom.set(xlabel="time (s)", ylabel="per step\n(the penalties)", ylim=(deepest - 0.1 * span, 0.1 * span))
-    if title is None:
-        title = f"Reward terms: return {float(np.sum(reward)):.1f} over {len(t)} steps"
-    top.set_title(title, fontsize=10)
-    return fig
-
-
-def plot_reward_breakdown(run: dict, title: str | None = None):
-    """The reward terms of one quadruped episode over time, and what each adds to the return:
-    :func:`plot_reward_sum` with ``QuadrupedWalkEnv.REWARD_TERMS`` (the original's terms, then the
-    course's ``fall_penalty``, ``roll_penalty`` and ``extra_alive_bonus``).
-
-    Top: each term per step (with its sign: the penalties are negative) and the reward, their sum.
-    Bottom: the running sum of each term and the return so far, so that one sees which terms earn
-    the return and which cost it. ``run`` is a recorded episode of the lesson's ``simulate``.
-    """
-    from ..envs.quadruped import QuadrupedWalkEnv
-
-    return plot_reward_sum(run, QuadrupedWalkEnv.REWARD_TERMS, view="both", title=title)
-
-
-def plot_cumulative_reward(run: dict, ax=None, title: str | None = None):
-    """The cumulative reward of one biped episode (the return so far) and each reward term's
-    running sum, with their signs, over time: which terms earn the return and which cost it.
-    :func:`plot_reward_sum`'s cumulative view with ``BipedWalkEnv.REWARD_TERMS`` (the original's
-    terms, then the course's ``fall_penalty``, ``roll_penalty`` and ``extra_alive_bonus``).
-
-    ``run`` is a recorded episode of the lesson's ``simulate``; ``ax``: axes to draw on.
-    """
-    from ..envs.biped import BipedWalkEnv
-
-    return plot_reward_sum(run, BipedWalkEnv.REWARD_TERMS, view="cumulative", ax=ax, title=title)
-
-
-# ----------------------------------------------------------------------------------------------
-# Rewards compared
-# ----------------------------------------------------------------------------------------------
-
-
-#: The measures of :func:`plot_reward_design`: ``(key of the scores, label)``.
-REWARD_DESIGN_MEASURES = (
-    ("original_return", "original's reward:\nreturn per episode"),
-    ("course_return", "course's reward:\nreturn per episode"),
-    ("falls", "falls"),
-)
-
-
-def plot_reward_design(scores: dict, axes=None, title: str | None = None):
-    """Grouped bars of a reward-design comparison: for each agent, its mean return under the
-    original's reward and under the course's (left panel) and its falls (right panel, out of
-    the episodes run), one bar per agent per measure, each labelled with its value.
-
-    ``scores`` is :func:`~course_lib.lessons.quadruped.reward_design`'s (or
-    :func:`~course_lib.lessons.walking.WalkingLesson.reward_comparison`'s) ``{label: {"original_return",
-    "course_return", "falls", "episodes", ...}}``; ``axes``: a pair of axes to draw on. Each bar's
-    gid is ``"<measure>/<label>"`` (measures: :data:`REWARD_DESIGN_MEASURES`). Raises
-    ``ValueError`` for no agents, a missing measure or agents scored on different numbers of episodes.
-    """
-    import matplotlib.pyplot as plt
-
-    if not isinstance(scores, dict) or not scores:
-        raise ValueError("plot_reward_design needs the scores of at least one agent, {label: {...}}.")
-    keys = [k for k, _ in REWARD_DESIGN_MEASURES] + ["episodes"]
-    for label, s in scores.items():
-        missing = [k for k in keys if k not in s]
-        if missing:
-            raise ValueError(f"{label!r}: its scores lack {', '.join(missing)} (score it with reward_design).")
-    episodes = {int(s["episodes"]) for s in scores.values()}
-    if len(episodes) != 1:
-        raise ValueError(f"the agents were scored on different numbers of episodes ({sorted(episodes)}): score them together.")
-    n = episodes.pop()
-    if axes is None:
-        fig, axes = plt.subplots(1, 2, figsize=(11, 4.2), width_ratios=(2, 1), constrained_layout=True)
-    returns_ax, falls_ax = axes
-    fig = returns_ax.figure
-    labels = list(scores)
-    width = 0.8 / len(labels)
-    panels = ((returns_ax, REWARD_DESIGN_MEASURES[:2]), (falls_ax, REWARD_DESIGN_MEASURES[2:]))
-    for ax, measures in panels:
-        x = np.arange(len(measures))
-        for i, label in enumerate(labels):
-            values = [float(scores[label][key]) for key, _ in measures]
-            bars = ax.bar(x + (i - (len(labels) - 1) / 2) * width, values, width, color=f"C{i}", label=label)
-            for bar, (key, _) in zip(bars, measures, strict=True):
-                bar.set_gid(f"{key}/{label}")
-            ax.bar_label(bars, fmt="%.0f" if measures[0][0] == "falls" else "%.1f", fontsize=8, padding=2)
-        ax.set_xticks(x, [name for _, name in measures])
-        ax.axhline(0, color="0.3", lw=0.8)
-        ax.grid(True, axis="y", alpha=0.3)
-        ax.margins(y=0.15)
-    returns_ax.set_ylabel("mean return per episode")
-    falls_ax.set_ylabel(f"falls in {n} episodes")
-    falls_ax.set_ylim(0, max(1.0, 1.15 * max(float(s["falls"]) for s in scores.values())))
-    returns_ax.legend(loc="best", fontsize=8)
-    returns_ax.set_title(title or f"The same {n} resets under both rewards", fontsize=10)
     return fig
 
 
