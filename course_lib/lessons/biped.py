@@ -180,18 +180,14 @@ def td3_baseline(es_steps: int, train_now: bool = False, seed: int = 0, progress
     networks and TD3 settings trains for ``min(es_steps, saved budget)`` steps, with a progress
     bar, after printing what that will take. Either way on the original's reward (no fall
     penalty), as the ES-TD3 run it is compared with (the recipe's first stage) and the saved
-    baseline run were. Returns ``(TrainingResult, agent or None)``."""
-    from ..agents import build_agent
-    from ..training import train
-
+    baseline run were: :meth:`BipedLesson.train_baseline`, as ``python -m course_lib baseline
+    biped`` trains it (here without checkpoints). Returns ``(TrainingResult, agent or None)``."""
     saved = saved_learning_curves()["TD3"]
     budget = max(1, min(int(es_steps), int(saved.total_steps_at_episode[-1])))
     if not train_now:
         return saved, None
     print(f"training plain TD3 for {budget:,} steps: about {budget * TD3_SECONDS_PER_STEP / 60:.0f} min on one CPU core")
-    env = make_env(**BipedWalkEnv.ORIGINAL_REWARD_KWARGS)  # the reward of the ES-TD3 run it is set beside
-    agent = build_agent("td3", env, config=td3_config(), seed=seed)
-    result = train(agent, options=td3_options(budget), progress_bar=progress_bar)
+    result, agent, _ = BIPED.train_baseline(budget, seed=seed, progress=progress_bar)
     return result, agent
 
 

@@ -7,7 +7,12 @@ directory, each started from the agent the stage before it saved, and resumes an
 recipe where it stopped: a finished stage is loaded, the interrupted one goes on from its last
 checkpoint (exactly: the golden resume tests), the rest run. ``lesson.train(...)`` and
 ``python -m course_lib train <lesson>`` both call :func:`train_recipe`, so a notebook, the
-command line and the tests train by one recipe.
+command line and the tests train by one recipe; the command line's one-stage options are its
+``stage=`` keywords (:func:`custom_stage`), ``--from-stage`` its ``from_stage``, and what it
+refuses (``workers`` for a lesson without an ES stage, a malformed or unreachable Ray address,
+options that contradict each other) it refuses here, as a :class:`TrainingRequestError`.
+:func:`train_baseline` trains an ES-TD3 lesson's plain-TD3 baseline (``python -m course_lib
+baseline`` and the biped notebook's ``td3_baseline``).
 """
 
 from __future__ import annotations
@@ -24,10 +29,14 @@ __all__ = [
     "RecipeResult",
     "Stage",
     "StageOutcome",
+    "TrainingRequestError",
     "WarmStartError",
     "bar_report",
+    "custom_stage",
+    "default_run_dir",
     "stage_command",
     "stage_dir",
+    "train_baseline",
     "train_recipe",
     "train_stage",
 ]
@@ -45,6 +54,13 @@ UNTIL = (None, "bar", "no_falls")
 
 class WarmStartError(ValueError):
     """The agent a warm start was given does not have the lesson's networks."""
+
+
+class TrainingRequestError(ValueError):
+    """A training request that cannot run as asked (options that contradict each other or do not
+    apply to the lesson, a Ray address that names no cluster), refused before anything is built: one
+    line that says what to do, naming the command line's options (``--workers`` for ``workers``)
+    as the checkpoint errors do, which the command line prints as its error."""
 
 
 @dataclass(frozen=True)
@@ -169,6 +185,80 @@ def stage_command(lesson, stage: Stage, seed: int = 0, init_from: str | None = N
     """The command that runs ``stage`` of ``lesson`` alone."""
     parts = ["python", "-m", "course_lib", "train", lesson.name, "--seed", str(seed), *stage.arguments(init_from)]
     return " ".join(shlex.quote(p) for p in parts)
+
+
+def default_run_dir(lesson, seed: int = 0) -> pathlib.Path:
+    """Where a run of ``lesson`` with ``seed`` goes unless told: ``runs/<pretrained>_seed<seed>``."""
+    return pathlib.Path(f"runs/{lesson.pretrained}_seed{seed}")
+
+
+def custom_stage(
+    lesson,
+    *,
+    original_reward: bool = False,
+    warm_start: bool = False,
+    until: str | None = None,
+    confirm: int = 0,
+    check_episodes: int = 10,
+) -> Stage:
+    """The one stage of ``lesson`` that the command line's one-stage options describe
+    (``--original-reward``, ``--init-from``: ``warm_start``, ``--until-bar [--confirm N]``:
+    ``until="bar"``, ``--until-no-falls N``: ``until="no_falls"`` and ``check_episodes=N``),
+    checked as they are (:class:`TrainingRequestError`)."""
+    if confirm and until != "bar":
+        raise TrainingRequestError("--confirm N adds resets to --until-bar's check; give --until-bar as well.")
+    if original_reward and lesson.original_reward is None:
+        raise TrainingRequestError(f"--original-reward is for the legged lessons; {lesson.name!r} has the original's reward.")
+    return Stage(
+        "custom",
+        "one stage, as the options say",
+        original_reward=original_reward,
+        warm_start=warm_start,
+        until=until,
+        confirm=confirm,
+        check_episodes=check_episodes,
+    )
+
+
+def _check_ray_address(address: str, named_by: str) -> None:
+    """Refuse, within seconds, unless Ray is installed and ``address`` answers (``named_by``: the
+    option or the variable that named it, as the messages say); a cluster that does not answer is
+    Ray's ``ConnectionError``."""
+    import importlib.util
+
+    if importlib.util.find_spec("ray") is None:
+        leave_out = f"unset {named_by[1:]}" if named_by.startswith("$") else f"leave {named_by} out"
+        raise TrainingRequestError(
+            f"{named_by} names a Ray cluster, which needs Ray, an optional dependency: `pip install ray`, or "
+            f"{leave_out} (--workers N evaluates on this machine's cores)."
+        )
+    from ..training.es_rl.workers import check_ray_address
+
+    try:
+        check_ray_address(address, named_by=named_by)
+    except ValueError as exc:  # not HOST:PORT
+        raise TrainingRequestError(str(exc)) from None
+
+
+def _es_backend(lesson, stages: Sequence[Stage], workers: int | None, ray_address: str | None) -> str | None:
+    """The Ray address the ES stages among ``stages`` evaluate on (``ray_address``, else
+    ``$RAY_ADDRESS``, checked; ``None``: this machine), refusing ``workers`` and ``ray_address``
+    where no stage trains by the ES loop."""
+    from .. import settings
+
+    config = lesson.load_config()
+    es_somewhere = any(trained_by_es(lesson, s, config) for s in stages)
+    if (workers is not None or ray_address) and not es_somewhere:
+        raise TrainingRequestError(
+            f"--workers and --ray-address are for the ES-TD3 lessons (and for warm starts that the config trains by "
+            f"the ES-RL loop); {lesson.name!r} trains one agent on one env here."
+        )
+    named_by = "--ray-address"
+    if ray_address is None and es_somewhere:  # $RAY_ADDRESS is the option's default
+        ray_address, named_by = settings.ray_address(), f"${settings.RAY_ADDRESS_VARIABLE}"
+    if ray_address:
+        _check_ray_address(ray_address, named_by)
+    return ray_address
 
 
 def stage_dir(run_dir, number: int, stage: Stage, lesson=None) -> pathlib.Path:
@@ -366,6 +456,8 @@ def train_recipe(
     seed: int = 0,
     run_dir=None,
     stages: Sequence[int] | None = None,
+    from_stage: int | None = None,
+    stage: Stage | dict | None = None,
     init_from=None,
     resume: bool | str = False,
     overwrite: bool = False,
@@ -387,16 +479,62 @@ def train_recipe(
     trained) and refuses a run directory with nothing to resume; ``"auto"`` does the same where
     there is something to resume and starts afresh where there is not (the notebooks);
     ``False`` refuses a run directory that holds a run, unless ``overwrite``. ``max_episodes``
-    caps every stage (see :func:`train_stage`).
+    caps every stage (see :func:`train_stage`). ``from_stage=N``: stages ``N`` to the last
+    (``--from-stage``).
+
+    ``stage``: one stage of your own instead of the recipe (the command line's ``--original-reward``,
+    ``--init-from``, ``--until-bar``, ``--confirm``, ``--until-no-falls``): a :class:`Stage`, or
+    :func:`custom_stage`'s keywords (``original_reward``, ``until``, ``confirm``,
+    ``check_episodes``; a warm start where ``init_from`` is given), trained by
+    :func:`train_stage` in ``run_dir`` itself (``resume`` and ``overwrite`` as there;
+    ``"auto"``: resume where ``run_dir`` holds its checkpoint).
+
+    ``workers`` and ``ray_address`` are refused where no stage to run trains by the ES loop;
+    ``ray_address`` defaults to ``$RAY_ADDRESS`` for the ES stages and is checked (it answers)
+    before anything is built. A request that cannot run as asked is a
+    :class:`TrainingRequestError` (a ``ValueError``).
     """
     from ..pretrained import pretrained_dir
     from ..training.checkpoints import NothingToResume, RunExistsError, checkpoint_exists
 
     recipe = lesson.recipe
+    if isinstance(stage, dict):  # checked before the options it contradicts: --confirm alone says what it lacks
+        stage = custom_stage(lesson, warm_start=init_from is not None, **stage)
+    if stage is not None and (from_stage or stages is not None):
+        raise TrainingRequestError(
+            "--from-stage runs the lesson's recipe from that stage; --original-reward, --init-from, --until-bar and "
+            "--until-no-falls train one stage of your own. Give one or the other."
+        )
+    if from_stage:
+        if stages is not None:
+            raise TrainingRequestError("give the stages to run (stages=[...]) or the first of them (from_stage), not both.")
+        if from_stage > len(recipe):
+            raise TrainingRequestError(f"--from-stage {from_stage}: {lesson.name!r} has {len(recipe)} stage(s) (see `list`).")
+        stages = range(from_stage, len(recipe) + 1)
+    run_dir = pathlib.Path(run_dir or default_run_dir(lesson, seed))
+    quiet = dict(progress=progress, short=short, workers=workers, max_episodes=max_episodes, log=log)
+    if stage is not None:  # one stage of the caller's own, in run_dir itself
+        ray_address = _es_backend(lesson, [stage], workers, ray_address)
+        if resume == "auto":
+            resume = checkpoint_exists(run_dir, _marker(lesson, stage))
+        outcome = train_stage(
+            lesson,
+            stage,
+            seed=seed,
+            run_dir=run_dir,
+            init_from=init_from,
+            resume=resume,
+            overwrite=overwrite,
+            ray_address=ray_address,
+            **quiet,
+        )
+        return RecipeResult(lesson, [outcome])
     numbers = list(stages) if stages is not None else list(range(1, len(recipe) + 1))
     if not numbers or any(n < 1 or n > len(recipe) for n in numbers) or numbers != list(range(numbers[0], numbers[-1] + 1)):
-        raise ValueError(f"{lesson.name!r} has stages 1 to {len(recipe)}; give consecutive stage numbers, not {list(numbers)}.")
-    run_dir = pathlib.Path(run_dir or f"runs/{lesson.pretrained}_seed{seed}")
+        raise TrainingRequestError(
+            f"{lesson.name!r} has stages 1 to {len(recipe)}; give consecutive stage numbers, not {list(numbers)}."
+        )
+    ray_address = _es_backend(lesson, [recipe[n - 1] for n in numbers], workers, ray_address)
     folders = {n: stage_dir(run_dir, n, recipe[n - 1], lesson) for n in numbers}
     held = [f for f in folders.values() if _holds_run(f)]
     if resume is True and not held:
@@ -416,9 +554,13 @@ def train_recipe(
         elif before is not None and before.shipped is not None:
             start = pretrained_dir() / before.shipped
         else:
-            raise ValueError(f"Stage {numbers[0]} of {lesson.name!r} starts from an agent: give init_from.")
+            raise TrainingRequestError(
+                f"Stage {numbers[0]} of {lesson.name!r} starts from an agent: give init_from (--init-from)."
+            )
     elif not first.warm_start and start is not None:
-        raise ValueError(f"Stage {numbers[0]} of {lesson.name!r} starts from scratch: give no init_from.")
+        raise TrainingRequestError(
+            f"Stage {numbers[0]} of {lesson.name!r} trains from scratch; it takes no init_from (--init-from)."
+        )
     outcomes = []
     for n in numbers:
         stage, folder = recipe[n - 1], folders[n]
@@ -439,19 +581,50 @@ def train_recipe(
             init_from=start if stage.warm_start else None,
             resume=again,
             overwrite=overwrite or (bool(resume) and not again),
-            progress=progress,
-            short=short,
-            workers=workers,
             ray_address=ray_address,
-            max_episodes=max_episodes,
-            log=log,
             number=n,
+            **quiet,
         )
         if outcome.folder == folder:
             record = {"seed": seed, "stage": stage.name, "started_from": outcome.started_from, "report": outcome.report}
             (folder / STAGE_RECORD).write_text(json.dumps(record, indent=1, default=float) + "\n")
         outcomes.append(outcome)
     return RecipeResult(lesson, outcomes)
+
+
+def train_baseline(
+    lesson,
+    steps: int,
+    *,
+    seed: int = 0,
+    run_dir=None,
+    resume: bool = False,
+    overwrite: bool = False,
+    progress: bool = True,
+    command: str | None = None,
+):
+    """Plain TD3 on an ES-TD3 lesson's env for about ``steps`` env steps, with the same networks and
+    TD3 settings (``lesson.baseline(steps)``: its config and ``TrainingOptions``), on the original's
+    reward: that of the ES-TD3 run it is compared with (the recipe's first stage). ``run_dir``:
+    checkpoints there (``resume``, ``overwrite``) and the agent and its history saved there as
+    ``final.zip`` / ``final.result.json`` (``None``: neither); ``command``: recorded in the
+    history's ``info``. Returns ``(TrainingResult, agent, folder saved in or None)``; a lesson
+    without a baseline is a :class:`TrainingRequestError`."""
+    from ..agents.builders import build_agent
+    from ..training import train
+    from ..training.checkpoints import save_final
+
+    if lesson.baseline is None:
+        raise TrainingRequestError(f"lesson {lesson.name!r} has no plain-TD3 baseline (only the ES-TD3 lessons do).")
+    config, options = lesson.baseline(steps)
+    env = lesson.make_env(**(lesson.original_reward or {}))  # the reward of the ES-TD3 run it is set beside (stage 1)
+    agent = build_agent("td3", env, config=config, seed=seed)
+    checkpoints = dict(checkpoint_dir=run_dir, resume=resume, overwrite=overwrite, expect_seed=seed) if run_dir else {}
+    result = train(agent, options=options, progress_bar=progress, **checkpoints)
+    if command is not None:
+        result.info["command"] = command
+    saved_in = save_final(agent, result, pathlib.Path(run_dir)) if run_dir else None
+    return result, agent, saved_in
 
 
 def _marker(lesson, stage: Stage) -> str:

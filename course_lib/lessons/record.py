@@ -160,12 +160,24 @@ class Lesson:
         return stage_command(self, stage, seed, init)
 
     def train(self, seed: int = 0, run_dir=None, **kwargs):
-        """Train this lesson's agent by its recipe, every stage in order (or ``stages=[...]``);
-        returns a :class:`~course_lib.lessons.recipe.RecipeResult` (``.agent``, ``.passed``,
-        per-stage ``.stages``). Keywords: :func:`~course_lib.lessons.recipe.train_recipe`'s."""
+        """Train this lesson's agent by its recipe, every stage in order (or ``stages=[...]``, or
+        ``from_stage=N``), or one stage of your own (``stage=dict(original_reward=..., until=...,
+        confirm=..., check_episodes=...)``, a warm start from ``init_from`` where given: what
+        ``python -m course_lib train`` runs with its one-stage options); returns a
+        :class:`~course_lib.lessons.recipe.RecipeResult` (``.agent``, ``.passed``, per-stage
+        ``.stages``). Keywords: :func:`~course_lib.lessons.recipe.train_recipe`'s; a request it
+        cannot run is a :class:`~course_lib.lessons.recipe.TrainingRequestError`, before anything is built."""
         from .recipe import train_recipe
 
         return train_recipe(self, seed=seed, run_dir=run_dir, **kwargs)
+
+    def train_baseline(self, steps: int, seed: int = 0, run_dir=None, **kwargs):
+        """Train the plain-TD3 baseline of an ES-RL lesson (:attr:`baseline`) for about ``steps``
+        env steps: ``(TrainingResult, agent, folder saved in or None)``, as ``python -m
+        course_lib baseline`` does. Keywords: :func:`~course_lib.lessons.recipe.train_baseline`'s."""
+        from .recipe import train_baseline
+
+        return train_baseline(self, steps, seed=seed, run_dir=run_dir, **kwargs)
 
     @property
     def config_key(self) -> str:
