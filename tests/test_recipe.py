@@ -94,6 +94,44 @@ def test_a_recipe_refuses_a_run_directory_that_holds_one(tmp_path):
         train_recipe(lesson, run_dir=tmp_path / "x", stages=[2], short=True, progress=False)
 
 
+def test_what_lesson_train_cannot_run_it_refuses_before_anything_is_built(tmp_path, monkeypatch):
+    """The command line's refusals are the lesson layer's: ``lesson.train`` raises them (one line,
+    naming the options) before a folder or an env is made; ``train`` prints them as its error."""
+    from course_lib.lessons.recipe import TrainingRequestError
+
+    monkeypatch.delenv("RAY_ADDRESS", raising=False)
+    water, biped = LESSONS["watertank"], LESSONS["biped"]
+    run_dir = tmp_path / "run"
+    cases = [
+        (water, dict(workers=2), "--workers and --ray-address are for the ES-TD3 lessons"),
+        (water, dict(stage={"original_reward": True}), "--original-reward is for the legged lessons"),
+        (water, dict(stage={"confirm": 3}), "give --until-bar as well"),
+        (biped, dict(stage={"until": "bar"}, from_stage=2), "train one stage of your own. Give one or the other"),
+        (biped, dict(from_stage=3), r"--from-stage 3: 'biped' has 2 stage\(s\)"),
+        (water, dict(init_from=tmp_path / "agent.zip"), "trains from scratch; it takes no init_from"),
+        (water, dict(stages=[2]), "stages 1 to 1"),
+    ]
+    for lesson, options, message in cases:
+        with pytest.raises(TrainingRequestError, match=message):
+            lesson.train(run_dir=run_dir, short=True, progress=False, log=lambda m: None, **options)
+    with pytest.raises(TrainingRequestError, match="no plain-TD3 baseline"):
+        water.train_baseline(10, run_dir=run_dir)
+    assert not run_dir.exists()
+
+
+def test_one_stage_of_your_own_is_the_stage_trained_alone(tmp_path):
+    """``lesson.train(stage={...})`` (the command line's one-stage options) trains that stage alone,
+    in the run directory itself, with the numbers of :func:`train_stage`."""
+    from course_lib.lessons.recipe import train_stage
+
+    lesson = LESSONS["watertank"]
+    quiet = dict(short=True, progress=False, max_episodes=2, log=lambda m: None)
+    mine = lesson.train(seed=1, run_dir=tmp_path / "mine", stage={"until": None}, **quiet)
+    assert len(mine.stages) == 1 and mine.stages[0].folder == tmp_path / "mine"
+    alone = train_stage(lesson, Stage("custom", "one stage, as the options say"), seed=1, run_dir=tmp_path / "alone", **quiet)
+    _same(_numbers(mine.stages[0]), _numbers(alone), "one stage")
+
+
 def test_a_stage_is_checked_when_it_is_made():
     with pytest.raises(ValueError, match="until must be one of"):
         Stage("x", "y", until="forever")
