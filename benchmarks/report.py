@@ -103,11 +103,17 @@ also wrote this file. For every lesson it measures:
    thread buys for networks this small. The CLI defaults to `--threads 1`, which also leaves
    the other core to the rest of the machine. Everything else here runs at one thread.
 
+It then prints the update table (`updates.py`, section "Where an update's time goes") and the
+recipe-time comparison against an earlier commit at one and two threads (`recipes.py`, section
+"Recipe time, side by side"); those sections, with their notes, are written by their own
+scripts (`--output`).
+
 Run it from the repository root:
 
 ```bash
-python benchmarks/bench.py                                 # full run, 4-9 minutes: rewrites this file
-python benchmarks/bench.py --quick --output bench_quick.md  # smoke run, under 20 s
+python benchmarks/bench.py                                 # full run, 20-30 minutes: rewrites its results section
+python benchmarks/bench.py --no-recipes                    # without the recipe comparison, 6-11 minutes
+python benchmarks/bench.py --quick --output bench_quick.md  # smoke run, 3-4 minutes
 python benchmarks/bench.py --env-only                       # the environment part, about a minute: rewrites its section
 ```
 
