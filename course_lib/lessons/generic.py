@@ -52,6 +52,7 @@ def record_episode(
     options: dict | None = None,
     state_info: Mapping[str, str] | None = None,
     step_info: Mapping[str, str] | None = None,
+    time_info: str = "time",
 ) -> dict:
     """One greedy episode of ``lesson``'s env (``lesson.make_env()``, closed after, unless ``env``
     is given), reset by ``env.reset(seed=seed)`` (with ``options`` where given).
@@ -59,8 +60,8 @@ def record_episode(
     Returns float arrays over states (one row per state, the reset's first) or steps (one row per
     step), and four scalars:
 
-    * ``t`` (s, states): ``info["time"]`` where the env's info reports it, else ``dt`` times the
-      step number;
+    * ``t`` (s, states): ``info[time_info]`` (``info["time"]`` unless ``time_info`` names another
+      key) where the env's info reports it, else ``dt`` times the step number;
     * ``obs`` (states x observations) and ``action`` (steps x actions, as passed to the env), and
       each of their columns under the record's ``observation_names`` and ``action_names``;
     * ``reward`` (steps) and each of the record's ``reward_terms`` (steps, from ``info``, signed:
@@ -116,7 +117,7 @@ def record_episode(
 
     obs = np.asarray(episode.observations, dtype=float).reshape(steps + 1, -1)
     action = np.asarray(episode.actions, dtype=float).reshape(-1, len(lesson.action_names))
-    t = per_state("time") if all("time" in info for info in infos) else dt * np.arange(steps + 1)
+    t = per_state(time_info) if all(time_info in info for info in infos) else dt * np.arange(steps + 1)
     names = ["t", "obs", "action", *lesson.observation_names, *lesson.action_names, "reward", *lesson.reward_terms]
     names += [*(step_info or {}), *(state_info or {}), *(["qpos"] if record_qpos else []), "return", "steps", "fell"]
     names.append("termination_reason")

@@ -8,7 +8,7 @@ import gymnasium as gym
 import numpy as np
 
 from ..envs.water_tank import TankParameters, WaterTankEnv, watertank_requirement
-from ..episodes import run_episode
+from . import generic
 from .recipe import Stage
 from .record import Bar, Lesson
 
@@ -86,42 +86,33 @@ class WaterTankLesson(Lesson):
         h0, hf = t["initial_value"] if h0 is None else h0, t["final_value"] if hf is None else hf
         return StepResponseSpec(**{**t, "initial_value": h0, "final_value": hf})
 
-    def simulate(self, agent, env: gym.Env | None = None, seed: int | None = 0, deterministic: bool = True) -> dict:
-        """One closed-loop episode; returns arrays ``t``, ``h`` (level), ``v`` (voltage),
-        ``reward``, each of the env's ``REWARD_TERMS`` (its one term, ``reward_penalty``: the
-        reward itself), ``xmin``, ``xmax``, ``return`` and the ``metrics`` (a dict) of the bar's
-        requirement for the env's step (:meth:`requirement` from its ``h0`` to its ``hf``).
-        ``t`` and ``h`` hold one entry per state (the reset's first), the others one per step. On
-        ``env``, or on a new :meth:`make_env` env, closed after.
+    def simulate(self, agent, env: gym.Env | None = None, seed: int | None = 0) -> dict:
+        """One greedy closed-loop episode, recorded by the course's one recorder
+        (:func:`~course_lib.lessons.generic.record_episode`: ``t``, ``obs``, ``action``, each
+        observation and action by name, ``reward``, each of the env's ``REWARD_TERMS``, its one
+        term ``reward_penalty`` being the reward itself, ``return``, ...), with ``h`` (level, m,
+        one per state: the reset's first), ``v`` (the pump voltage, one per step), ``xmin`` and
+        ``xmax`` (the reward's band around the reference, one per step: -inf and inf for a
+        reward without one) and the ``metrics`` (a dict) of the bar's requirement for the env's
+        step (:meth:`requirement` from its ``h0`` to its ``hf``). On ``env``, or on a new
+        :meth:`make_env` env, closed after.
 
         ``agent`` is anything with SB3's ``predict(obs, deterministic=...)``.
         """
         own = env is None
         env = self.make_env() if own else env
         try:
-            act = lambda obs: agent.predict(obs, deterministic=deterministic)[0]  # noqa: E731
-            ep = run_episode(act, env, seed=seed, record=("reward", "info"))
             u = env.unwrapped
+            band = hasattr(u.reward_fn, "bounds")
+            step_info = {"v": "voltage", **({"xmin": "xmin", "xmax": "xmax"} if band else {})}
+            run = generic.record_episode(self, agent, env, seed, state_info={"h": "h"}, step_info=step_info, time_info="t")
         finally:
             if own:
                 env.close()
-        t, h, r = [i["t"] for i in ep.infos], [i["h"] for i in ep.infos], ep.rewards
-        v = [i["voltage"] for i in ep.infos[1:]]
-        lo, hi = [i.get("xmin", -np.inf) for i in ep.infos[1:]], [i.get("xmax", np.inf) for i in ep.infos[1:]]
-        terms = {term: [i[term] for i in ep.infos[1:]] for term in u.REWARD_TERMS}
-        spec = self.requirement(u.h0, u.hf)
-        t_arr, h_arr = np.array(t), np.array(h)
-        return {
-            "t": t_arr,
-            "h": h_arr,
-            "v": np.array(v),
-            "reward": np.array(r, dtype=float),
-            **{term: np.array(values, dtype=float) for term, values in terms.items()},
-            "xmin": np.array(lo),
-            "xmax": np.array(hi),
-            "return": float(np.sum(r)),
-            "metrics": spec.metrics(t_arr[1:], h_arr[1:]).as_dict(),  # samples after each step
-        }
+        if not band:
+            run["xmin"], run["xmax"] = np.full(run["steps"], -np.inf), np.full(run["steps"], np.inf)
+        run["metrics"] = self.requirement(u.h0, u.hf).metrics(run["t"][1:], run["h"][1:]).as_dict()  # samples after each step
+        return run
 
     def check(self, agent, episodes: int | None = None, seed: int = 0, stop_early: bool = False) -> dict:
         """The bar of :data:`WATERTANK`: in each of ``episodes`` greedy episodes (the bar's unless
