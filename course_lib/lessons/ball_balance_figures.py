@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..envs.kinova_ball_balance import KinovaBallBalanceEnv
-from ..viz.plot_axes import _axes, _two_rows
+from ..viz.plot_axes import _axes, _finish_rows, _two_rows
 from ..viz.plot_terms import _draw_reward_view, reward_terms_of
 
 __all__ = ["plot_reset_positions", "plot_ball_path", "plot_reward_terms", "plot_joint_signals", "plot_drop_test"]
@@ -139,10 +139,7 @@ def plot_joint_signals(run: dict, torque_limit: float | None = None, title: str 
         held = np.r_[torque[:, k], torque[-1:, k]]  # each torque is held over its step
         bottom.step(t[: len(held)], held, where="post", color=colour, lw=1.2, label=name)
     bottom.set(xlabel="time (s)", ylabel="torque (N m)")
-    for ax in (top, bottom):
-        ax.grid(True, alpha=0.3)
-        ax.legend(loc="best", fontsize=8)
-    top.set_title(title or "Actuated joints: angles and torques (on top of gravity compensation)", fontsize=10)
+    _finish_rows((top, bottom), title or "Actuated joints: angles and torques (on top of gravity compensation)")
     return fig
 
 

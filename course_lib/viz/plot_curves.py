@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .plot_axes import _axes, _long_title, _two_rows
+from .plot_axes import _axes, _finish_rows, _long_title, _two_rows
 
 
 def plot_training(result, ax=None, title: str | None = None):
@@ -44,10 +44,7 @@ def plot_losses(result, title: str | None = None):
         bottom.set_yscale("log")  # critic losses shrink by decades once the values are learnt
     top.set(ylabel="actor loss")
     bottom.set(xlabel="episode", ylabel="critic loss")
-    for ax in (top, bottom):
-        ax.grid(True, alpha=0.3)
-        ax.legend(loc="best", fontsize=8)
-    top.set_title(title or "Losses logged during training (mean over each episode's updates)", fontsize=10)
+    _finish_rows((top, bottom), title or "Losses logged during training (mean over each episode's updates)")
     return fig
 
 
@@ -110,8 +107,7 @@ def plot_es_progress(result, title: str | None = None):
             bottom.set_yscale("log")
     bottom.set(xlabel="generation", ylabel="std of the actor\nparameters")
     bottom.xaxis.set_major_locator(MaxNLocator(integer=True))  # generations are whole numbers
-    bottom.grid(True, alpha=0.3)
-    bottom.legend(loc="best", fontsize=8)
+    _finish_rows((bottom,))
     return fig
 
 
