@@ -3,8 +3,7 @@
 :func:`run_episode` is what the lessons' ``simulate`` functions, the walking push test, the
 training Evaluator's greedy returns and the evolution strategy's population workers run. It
 imports nothing of the lessons or the training code (and no torch): an agent enters as a
-function ``act(obs) -> action``, e.g. ``lambda obs: agent.predict(obs, deterministic=True)[0]``
-for SB3's greedy action.
+function ``act(obs) -> action``, e.g. :func:`greedy` of an SB3 agent or policy.
 """
 
 from __future__ import annotations
@@ -13,11 +12,17 @@ from collections.abc import Callable, Collection
 from dataclasses import dataclass, field
 from typing import Any
 
-__all__ = ["Episode", "RECORDABLE", "run_episode"]
+__all__ = ["Episode", "RECORDABLE", "greedy", "run_episode"]
 
 #: What :func:`run_episode` can record: ``obs`` and ``info`` once per state (the reset's first),
 #: ``action`` and ``reward`` once per step.
 RECORDABLE = ("obs", "action", "reward", "info")
+
+
+def greedy(agent) -> Callable[[Any], Any]:
+    """``act(obs)``: the greedy action of ``agent`` (anything with SB3's ``predict``: an SB3 model,
+    its policy or actor), ``agent.predict(obs, deterministic=True)[0]``."""
+    return lambda obs: agent.predict(obs, deterministic=True)[0]
 
 
 @dataclass

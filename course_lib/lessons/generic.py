@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from ..episodes import RECORDABLE, run_episode
+from ..episodes import RECORDABLE, greedy, run_episode
 
 __all__ = ["after_step", "episode_series", "record_episode", "trajectory_of"]
 
@@ -29,7 +29,7 @@ def _greedy(agent, action_space, seed: int | None, action_noise: float) -> Calla
     normal from a generator seeded by ``[seed, 7]``) and clipped to the bounds where
     ``action_noise`` is not 0."""
     if not action_noise:
-        return lambda obs: agent.predict(obs, deterministic=True)[0]
+        return greedy(agent)
     rng = np.random.default_rng(None if seed is None else [int(seed), 7])
     low, high = action_space.low, action_space.high
 

@@ -19,7 +19,7 @@ import warnings
 import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 
-from ..episodes import run_episode
+from ..episodes import greedy, run_episode
 from .checkpoints import (
     CHECKPOINT_FILES,
     CheckpointWarning,
@@ -42,7 +42,7 @@ LOSS_KEYS = ("train/actor_loss", "train/critic_loss")
 
 def evaluate_policy_returns(agent, env, num_episodes: int, max_steps: int, seeds=None) -> list[float]:
     """Greedy (deterministic) returns of ``agent`` on ``env``, one per episode."""
-    act = lambda obs: agent.predict(obs, deterministic=True)[0]  # noqa: E731
+    act = greedy(agent)
     returns = []
     for i in range(num_episodes):
         seed = None if seeds is None else int(seeds[i])

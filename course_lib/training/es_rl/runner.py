@@ -23,7 +23,7 @@ import torch as th
 from torch.nn.utils import vector_to_parameters
 
 from ...envs import EnvMaker
-from ...episodes import run_episode
+from ...episodes import greedy, run_episode
 
 __all__ = ["EnvMaker", "Transitions", "PolicyRunner", "make_env_fn", "actor_copy"]
 
@@ -126,7 +126,7 @@ class PolicyRunner:
     def run(self, params: np.ndarray, seeds: Sequence[int]) -> tuple[list[float], Transitions]:
         vector_to_parameters(th.as_tensor(np.asarray(params), dtype=th.float32), self.actor.parameters())
         # BasePolicy.predict: the same path (and numbers) as agent.predict(obs, deterministic=True)
-        act = lambda obs: self.actor.predict(obs, deterministic=True)[0]  # noqa: E731
+        act = greedy(self.actor)
         obs_l, act_l, rew_l, next_l, term_l, trunc_l, returns = [], [], [], [], [], [], []
         for seed in seeds:
             ep = run_episode(act, self.env, seed=int(seed), max_steps=self.max_steps, record=("obs", "action", "reward"))
