@@ -44,10 +44,10 @@ class ESResult:
 
 def es_generation_seconds(env: EnvMaker, max_steps: int, generations: int) -> tuple[float, int]:
     """Mean wall time of one ES-TD3 generation (population 25, one train epoch, in-process)."""
-    from course_lib.training.es_rl import ESTrainingOptions, train_es
+    from course_lib.training.es_rl import ESTrainingOptions, build_es_agent, train_es
 
     cfg = load_config("es_td3", env.env_id)
-    agent = build_agent("td3", env(), config=cfg, seed=SEED)
+    agent = build_es_agent("td3", env(), config=cfg, seed=SEED)
     es = {**cfg["es"], "population_size": 25, "max_generations": generations, "max_steps_per_episode": max_steps}
     es.update(train_epochs=1, parallel_backend="none", progress_bar=False, verbose=0)
     es.update(stop_training_criteria="None", seed=SEED)

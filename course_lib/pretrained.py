@@ -179,7 +179,7 @@ def load_pretrained(name: str, env=None, directory=None):
     what to do) for a missing or broken manifest, an unknown name, a malformed entry, a missing
     or changed file, or a file SB3 cannot read.
     """
-    from .agents.builders import ALGORITHMS, configure_loaded
+    from .agents.builders import ALGORITHMS
 
     directory = pathlib.Path(directory) if directory else pretrained_dir()
     entry, path = _entry(name, directory)
@@ -191,14 +191,13 @@ def load_pretrained(name: str, env=None, directory=None):
             f"{_restore()}."
         )
     try:
-        model = algo.load(path, env=env, device="cpu")
+        return algo.load(path, env=env, device="cpu")  # the course's classes restore their rates and threshold
     except Exception as exc:  # a zip that passes the hash but SB3 can't read: version mismatch
         reason = (str(exc).strip().splitlines() or [type(exc).__name__])[0]
         raise PretrainedError(
             f"Could not load {path} with {algo.__name__}: {reason}. Versions used to train it: {entry.get('versions')}; "
             f"install those, or retrain it: {_retrain_command(name, entry)}"
         ) from exc
-    return configure_loaded(model)
 
 
 def publish(name: str, model_path, entry: dict, directory=None) -> dict:

@@ -15,7 +15,7 @@ from tiny_agents import ENV_ID, TINY  # tests/tiny_agents.py
 
 import course_lib  # noqa: F401
 from course_lib.agents import build_agent
-from course_lib.training import ESTrainingOptions, TrainingOptions, TrainingResult, train, train_es
+from course_lib.training import ESTrainingOptions, TrainingOptions, TrainingResult, build_es_agent, train, train_es
 from course_lib.training import callbacks as callbacks_module
 from course_lib.training.checkpoints import (
     CheckpointError,
@@ -32,6 +32,10 @@ OPTIONS = TrainingOptions(max_episodes=2, max_steps_per_episode=50, stop_trainin
 
 def tiny_agent(seed=0):
     return build_agent("td3", gym.make(ENV_ID, max_episode_steps=50), config=TINY, seed=seed)
+
+
+def tiny_es_agent(seed=0):
+    return build_es_agent("td3", gym.make(ENV_ID, max_episode_steps=50), config=TINY, seed=seed)
 
 
 def tiny_es(**kw):
@@ -68,10 +72,10 @@ def test_a_new_run_refuses_a_folder_that_holds_a_run(run):
 
 
 def test_a_new_es_run_refuses_a_folder_that_holds_a_run(tmp_path):
-    train_es(tiny_agent(), ENV_ID, tiny_es(), checkpoint_dir=tmp_path)
+    train_es(tiny_es_agent(), ENV_ID, tiny_es(), checkpoint_dir=tmp_path)
     with pytest.raises(RunExistsError, match="already holds a run"):
-        train_es(tiny_agent(), ENV_ID, tiny_es(), checkpoint_dir=tmp_path)
-    train_es(tiny_agent(), ENV_ID, tiny_es(), checkpoint_dir=tmp_path, overwrite=True)
+        train_es(tiny_es_agent(), ENV_ID, tiny_es(), checkpoint_dir=tmp_path)
+    train_es(tiny_es_agent(), ENV_ID, tiny_es(), checkpoint_dir=tmp_path, overwrite=True)
 
 
 # ----------------------------------------------------------------------------- damaged checkpoints
@@ -163,7 +167,7 @@ def test_an_unwritable_run_folder_is_found_before_training(tmp_path):
         train(agent, options=OPTIONS, checkpoint_dir=blocker / "run", progress_bar=False)
     assert agent.num_timesteps == 0  # nothing was trained for nothing
     with pytest.raises(CheckpointError, match="Cannot write"):
-        train_es(tiny_agent(), ENV_ID, tiny_es(), checkpoint_dir=blocker / "run")
+        train_es(tiny_es_agent(), ENV_ID, tiny_es(), checkpoint_dir=blocker / "run")
 
 
 def test_a_full_disk_keeps_the_last_checkpoint_and_training_goes_on(tmp_path, monkeypatch):

@@ -128,7 +128,7 @@ def test_the_quadrupeds_warm_start_is_a_stage_of_the_es_loop(tmp_path, monkeypat
     assert "Generation" in out and "generations" in out  # the ES loop's report, not SB3's episodes
     result = ESResult.load(run_dir / "final.result.json")
     assert 1 <= result.num_generations <= 2 and result.total_steps > 0
-    assert asked == ["CourseDDPG"]  # the loop's mean policy, in the lesson's DDPG agent (the course's SB3 DDPG)
+    assert asked == ["CourseESDDPG"]  # the loop's mean policy, in the lesson's DDPG agent built as the ES loop's
     with pytest.raises(SystemExit, match="trains one agent on one env"):  # stage 1 is plain DDPG
         main(["train", "quadruped", "--original-reward", "--workers", "0", "--run-dir", str(tmp_path / "stage1")])
 

@@ -18,6 +18,7 @@ from course_lib.training.es_rl import (
     ESTrainer,
     ESTrainingOptions,
     bias_mask,
+    build_es_agent,
     cem_weights,
     decay_damping,
     elite_size,
@@ -29,8 +30,8 @@ from course_lib.training.es_rl import (
 from course_lib.training.es_rl.workers import InProcessEvaluator, make_evaluator
 
 
-def tiny_agent(seed=0):
-    return build_agent("td3", gym.make(ENV_ID), config=TINY, seed=seed)
+def tiny_es_agent(seed=0):
+    return build_es_agent("td3", gym.make(ENV_ID), config=TINY, seed=seed)
 
 
 def tiny_options(**kw):
@@ -139,7 +140,7 @@ def test_biped_agent_is_the_originals_td3():
 
 # ----------------------------------------------------------------------------- the CEM parts
 def test_population_sampling_shapes_and_weight_bias_std():
-    agent = tiny_agent()
+    agent = tiny_es_agent()
     opts = tiny_options(initial_standard_deviation=0.3, initial_standard_deviation_bias=0.05)
     trainer = ESTrainer(agent, ENV_ID, opts)
     trainer.initialise()
@@ -193,7 +194,7 @@ def test_damping_decay():
         d = decay_damping(d, 1e-5, 0.95)
     assert d == pytest.approx(1e-5, rel=1e-6)
     # in training: generation g adds damping_g, then it decays
-    result = train_es(tiny_agent(), ENV_ID, tiny_options(max_generations=3, train_epochs=0))
+    result = train_es(tiny_es_agent(), ENV_ID, tiny_options(max_generations=3, train_epochs=0))
     used = result.column("damping")
     np.testing.assert_allclose(used, [1e-3, 9.505e-4, 0.95 * 9.505e-4 + 0.05e-5])
 
@@ -211,7 +212,7 @@ def test_criterion_values_by_hand():
 
 # ----------------------------------------------------------------------------- the trainer
 def test_fitness_is_the_mean_over_evaluations():
-    agent = tiny_agent()
+    agent = tiny_es_agent()
     trainer = ESTrainer(agent, ENV_ID, tiny_options(max_generations=1, train_epochs=0, evaluations_per_individual=2))
     result = trainer.train()
     assert result.total_steps == agent.replay_buffer.size() == 5 * 2 * 20
@@ -220,7 +221,7 @@ def test_fitness_is_the_mean_over_evaluations():
 
 
 def test_generation_fills_shared_buffer_like_sb3():
-    agent = tiny_agent()
+    agent = tiny_es_agent()
     opts = tiny_options(max_generations=1, train_epochs=0)
     trainer = ESTrainer(agent, ENV_ID, opts)
     result = trainer.train()
@@ -239,7 +240,7 @@ def test_generation_fills_shared_buffer_like_sb3():
 
 
 def test_returned_policy_best_and_mean():
-    agent = tiny_agent()
+    agent = tiny_es_agent()
     trainer = ESTrainer(agent, ENV_ID, tiny_options(max_generations=3))
     result = trainer.train()
     np.testing.assert_array_equal(actor_params(agent), trainer.best_parameters)
@@ -260,7 +261,7 @@ def test_returned_policy_best_and_mean():
     # the gradient-trained actor is kept aside
     assert trainer.rl_actor_parameters.shape == trainer.best_parameters.shape
 
-    agent = tiny_agent()
+    agent = tiny_es_agent()
     trainer = ESTrainer(agent, ENV_ID, tiny_options(max_generations=3, returned_policy="MeanPolicy"))
     trainer.train()
     np.testing.assert_array_equal(actor_params(agent), trainer.mean.astype(np.float32))
@@ -269,7 +270,7 @@ def test_returned_policy_best_and_mean():
 def test_stop_criteria():
     def run(criterion, value, generations):
         opts = tiny_options(max_generations=generations, stop_training_criteria=criterion, stop_training_value=value)
-        return train_es(tiny_agent(), ENV_ID, opts)
+        return train_es(tiny_es_agent(), ENV_ID, opts)
 
     r = run("GenerationReward", -1e9, 5)
     assert r.num_generations == 1 and r.stop_reason.startswith("GenerationReward")
@@ -291,7 +292,7 @@ def test_stop_condition_sees_the_returned_policy_and_can_keep_training():
     opts = tiny_options(
         max_generations=6, stop_training_criteria="GenerationReward", stop_training_value=-1e9, returned_policy="MeanPolicy"
     )
-    agent = tiny_agent()
+    agent = tiny_es_agent()
     trainer = ESTrainer(agent, ENV_ID, opts, stop_condition=condition)
     result = trainer.train()
     assert result.num_generations == 3 and result.stop_reason.endswith("and the stop condition holds")
@@ -301,7 +302,7 @@ def test_stop_condition_sees_the_returned_policy_and_can_keep_training():
     seen.clear()
     never = lambda agent: (seen.append(1), (False, {}))[1]  # noqa: E731
     opts = tiny_options(max_generations=4, stop_training_criteria="GenerationReward", stop_training_value=-1e9)
-    result = train_es(tiny_agent(), ENV_ID, opts, stop_condition=never)
+    result = train_es(tiny_es_agent(), ENV_ID, opts, stop_condition=never)
     improvements = int(np.sum(np.diff(np.maximum.accumulate(result.best_fitnesses)) > 0)) + 1
     assert result.num_generations == 4 and result.stop_reason == "reached 4 generations"
     assert len(seen) == improvements == len(result.info["stop_checks"])
@@ -309,7 +310,7 @@ def test_stop_condition_sees_the_returned_policy_and_can_keep_training():
 
 def test_same_seed_same_result():
     def run(seed):
-        agent = tiny_agent(seed=seed)
+        agent = tiny_es_agent(seed=seed)
         res = train_es(agent, ENV_ID, tiny_options(seed=seed))
         return res, actor_params(agent)
 
@@ -323,7 +324,7 @@ def test_same_seed_same_result():
 
 
 def test_result_save_load_and_plot(tmp_path):
-    result = train_es(tiny_agent(), ENV_ID, tiny_options())
+    result = train_es(tiny_es_agent(), ENV_ID, tiny_options())
     path = result.save(tmp_path / "es.json")
     back = ESResult.load(path)
     assert back.to_dict() == result.to_dict() and back.best_fitness == result.best_fitness
@@ -336,11 +337,11 @@ def test_result_save_load_and_plot(tmp_path):
 
 
 def test_checkpoint_resume_continues_exactly(tmp_path):
-    straight = ESTrainer(tiny_agent(), ENV_ID, tiny_options(max_generations=3))
+    straight = ESTrainer(tiny_es_agent(), ENV_ID, tiny_options(max_generations=3))
     full = straight.train()
-    first = ESTrainer(tiny_agent(), ENV_ID, tiny_options(max_generations=2), checkpoint_dir=tmp_path)
+    first = ESTrainer(tiny_es_agent(), ENV_ID, tiny_options(max_generations=2), checkpoint_dir=tmp_path)
     first.train()
-    agent = tiny_agent(seed=99)  # a different start: everything comes from the checkpoint
+    agent = tiny_es_agent(seed=99)  # a different start: everything comes from the checkpoint
     resumed = ESTrainer(agent, ENV_ID, tiny_options(max_generations=3), checkpoint_dir=tmp_path)
     res = resumed.train(resume=True)
     assert res.num_generations == 3
@@ -352,7 +353,7 @@ def test_checkpoint_resume_continues_exactly(tmp_path):
 def test_short_mode_is_tiny_and_verbose_prints(monkeypatch, capsys):
     monkeypatch.setenv("COURSE_SHORT", "1")
     opts = ESTrainingOptions(population_size=6, max_generations=50, max_steps_per_episode=200, verbose=1, progress_bar=True)
-    r = train_es(tiny_agent(), ENV_ID, opts)
+    r = train_es(tiny_es_agent(), ENV_ID, opts)
     assert r.num_generations == 2 and r.total_steps <= 400 and r.info["short_mode"]
     assert capsys.readouterr().out.count("Generation") == 2
 
@@ -360,24 +361,26 @@ def test_short_mode_is_tiny_and_verbose_prints(monkeypatch, capsys):
 def test_bad_env_fn():
     lock = threading.Lock()
     with pytest.raises(ValueError, match="pickled"):
-        make_evaluator("processes", lambda: lock and gym.make(ENV_ID), tiny_agent().actor, 10, num_workers=1)
+        make_evaluator("processes", lambda: lock and gym.make(ENV_ID), tiny_es_agent().actor, 10, num_workers=1)
     with pytest.raises(TypeError):
-        ESTrainer(tiny_agent(), gym.make(ENV_ID))
+        ESTrainer(tiny_es_agent(), gym.make(ENV_ID))
 
 
 def test_episodes_longer_than_the_registration_lengthen_the_search_envs():
     limit = gym.spec(ENV_ID).max_episode_steps  # Pendulum-v1: 200
-    longer = ESTrainer(tiny_agent(), ENV_ID, tiny_options(max_steps_per_episode=limit + 50))
+    longer = ESTrainer(tiny_es_agent(), ENV_ID, tiny_options(max_steps_per_episode=limit + 50))
     assert longer.env_fn().spec.max_episode_steps == limit + 50
-    shorter = ESTrainer(tiny_agent(), ENV_ID, tiny_options(max_steps_per_episode=limit - 50))
+    shorter = ESTrainer(tiny_es_agent(), ENV_ID, tiny_options(max_steps_per_episode=limit - 50))
     assert shorter.env_fn().spec.max_episode_steps == limit  # the registration's, untouched
-    given = ESTrainer(tiny_agent(), ENV_ID, tiny_options(max_steps_per_episode=limit + 50), env_kwargs={"max_episode_steps": 999})
+    given = ESTrainer(
+        tiny_es_agent(), ENV_ID, tiny_options(max_steps_per_episode=limit + 50), env_kwargs={"max_episode_steps": 999}
+    )
     assert given.env_fn().spec.max_episode_steps == 999  # the caller's own limit wins
 
 
 # ----------------------------------------------------------------------------- backends
 def _run_backend(backend, env_fn=ENV_ID):
-    agent = tiny_agent()
+    agent = tiny_es_agent()
     result = train_es(agent, env_fn, tiny_options(parallel_backend=backend, num_workers=2))
     n = agent.replay_buffer.size()
     return result, actor_params(agent), agent.replay_buffer.observations[:n].copy(), agent.replay_buffer.actions[:n].copy()
@@ -437,7 +440,7 @@ def test_the_es_stage_gets_the_lessons_env_factory(tmp_path, monkeypatch):
         env.close()
         made.close()
     # the ES loop lengthens a lesson's factory's episodes as it does an id's
-    trainer = ESTrainer(tiny_agent(), EnvMaker(ENV_ID, {"g": 9.0}), tiny_options(max_steps_per_episode=250))
+    trainer = ESTrainer(tiny_es_agent(), EnvMaker(ENV_ID, {"g": 9.0}), tiny_options(max_steps_per_episode=250))
     assert trainer.env_fn == EnvMaker(ENV_ID, {"max_episode_steps": 250, "g": 9.0})
 
 
@@ -559,29 +562,30 @@ def test_next_generation_evaluated_during_the_update_changes_nothing(tmp_path):
         def _on_step(self):
             return self.locals["record"]["generation"] < 1
 
-    straight = ESTrainer(tiny_agent(), ENV_ID, tiny_options(max_generations=3))
+    straight = ESTrainer(tiny_es_agent(), ENV_ID, tiny_options(max_generations=3))
     full = straight.train()
     opts = tiny_options(max_generations=3, parallel_backend="processes", num_workers=2)
-    first = ESTrainer(tiny_agent(), ENV_ID, opts, checkpoint_dir=tmp_path, callbacks=[StopAfterFirst()])
+    first = ESTrainer(tiny_es_agent(), ENV_ID, opts, checkpoint_dir=tmp_path, callbacks=[StopAfterFirst()])
     assert first.train().num_generations == 1
     assert first.search.ahead is None
-    one = ESTrainer(tiny_agent(), ENV_ID, tiny_options(max_generations=1))
+    one = ESTrainer(tiny_es_agent(), ENV_ID, tiny_options(max_generations=1))
     one.train()
     assert first.search.rng.bit_generator.state == one.search.rng.bit_generator.state
-    resumed = ESTrainer(tiny_agent(seed=99), ENV_ID, opts, checkpoint_dir=tmp_path)
+    resumed = ESTrainer(tiny_es_agent(seed=99), ENV_ID, opts, checkpoint_dir=tmp_path)
     res = resumed.train(resume=True)
     assert res.num_generations == 3
     assert res.column("fitness") == full.column("fitness")
     np.testing.assert_array_equal(res.column("critic_loss"), full.column("critic_loss"))
     np.testing.assert_array_equal(resumed.rl_actor_parameters, straight.rl_actor_parameters)
     np.testing.assert_array_equal(actor_params(resumed.agent), actor_params(straight.agent))
-    assert not {"_pending", "_local", "search"} & set(resumed.agent.__dict__)  # nothing left on the agent
+    # nothing left in flight: no generation sent out ahead, no evaluator kept open
+    assert resumed.agent._pending is None and resumed.agent._local is None and resumed.search.ahead is None
     # the actors asked ahead were taken in the last generation: the generator is past them, as the
     # in-process run's is, and so is the checkpoint's (a longer resumed run draws new actors)
     assert resumed.search.ahead is None
     assert resumed.search.rng.bit_generator.state == straight.search.rng.bit_generator.state
-    again = ESTrainer(tiny_agent(seed=99), ENV_ID, tiny_options(max_generations=4), checkpoint_dir=tmp_path)
-    longer = ESTrainer(tiny_agent(), ENV_ID, tiny_options(max_generations=4))
+    again = ESTrainer(tiny_es_agent(seed=99), ENV_ID, tiny_options(max_generations=4), checkpoint_dir=tmp_path)
+    longer = ESTrainer(tiny_es_agent(), ENV_ID, tiny_options(max_generations=4))
     assert again.train(resume=True).column("fitness") == longer.train().column("fitness")
 
 
@@ -597,7 +601,7 @@ def test_ray_backend_agrees_exactly():
 
 
 def test_in_process_evaluator_takes_any_callable():
-    agent = tiny_agent()
+    agent = tiny_es_agent()
     rng = np.random.default_rng(0)
     base = actor_params(agent)
     params = (base + 0.2 * rng.standard_normal((3, base.size))).astype(np.float32)
@@ -619,7 +623,7 @@ def test_worker_that_cannot_start_reports_instead_of_hanging(tmp_path):
     def no_env():
         raise OSError("no display")
 
-    actor = parallel._actor_bytes(parallel.actor_copy(tiny_agent().actor))
+    actor = parallel._actor_bytes(parallel.actor_copy(tiny_es_agent().actor))
     setup = tmp_path / "setup.pkl"
     setup.write_bytes(pickle.dumps((cloudpickle.dumps(no_env), actor, 10)))
     handler = signal.getsignal(signal.SIGINT)
@@ -638,7 +642,7 @@ def test_learns_pendulum():
     from course_lib.training.callbacks import evaluate_policy_returns
 
     cfg = load_config("es_td3", ENV_ID)
-    agent = build_agent("td3", gym.make(ENV_ID), config=cfg, seed=0)
+    agent = build_es_agent("td3", gym.make(ENV_ID), config=cfg, seed=0)
     opts = ESTrainingOptions.from_dict({**cfg["es"], "stop_training_criteria": "None"})
     trainer = ESTrainer(agent, ENV_ID, opts)
     result = trainer.train()
@@ -656,7 +660,7 @@ def test_learns_pendulum():
 def test_cem_rl_variant_trains_half_the_population_before_it_is_evaluated():
     from course_lib.training import ESTrainer
 
-    agent = tiny_agent(seed=1)
+    agent = tiny_es_agent(seed=1)
     trainer = ESTrainer(agent, ENV_ID, tiny_options(seed=1, population_actor_steps=3))
     trainer.train()  # two generations: the buffer now holds enough to learn from
     own = trainer.actor_vector()
@@ -682,7 +686,7 @@ def test_cem_rl_variant_trains_half_the_population_before_it_is_evaluated():
 
 def test_cem_rl_variant_is_reproducible_and_differs_from_the_original_loop():
     def run(**kw):
-        agent = tiny_agent(seed=2)
+        agent = tiny_es_agent(seed=2)
         return train_es(agent, ENV_ID, tiny_options(seed=2, max_generations=3, **kw)).column("fitness")
 
     assert run(population_actor_steps=4) == run(population_actor_steps=4)

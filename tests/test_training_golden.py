@@ -44,7 +44,7 @@ from stable_baselines3.common.callbacks import BaseCallback
 
 import course_lib  # noqa: F401  (registers the environments)
 from course_lib.agents import build_agent
-from course_lib.training import ESTrainer, ESTrainingOptions, Evaluator, TrainingOptions, train
+from course_lib.training import ESTrainer, ESTrainingOptions, Evaluator, TrainingOptions, build_es_agent, train
 
 GOLDEN = pathlib.Path(__file__).parent / "data" / "golden_training.json"
 ENV_ID = "Pendulum-v1"
@@ -191,7 +191,7 @@ def _es_options(**kw) -> ESTrainingOptions:
 
 
 def run_es() -> dict:
-    agent = build_agent("td3", gym.make(ENV_ID), config=ES_CONFIG, seed=3)
+    agent = build_es_agent("td3", gym.make(ENV_ID), config=ES_CONFIG, seed=3)
     trainer = ESTrainer(agent, ENV_ID, _es_options())
     return _es_record(trainer, trainer.train())
 
@@ -201,7 +201,7 @@ def run_es_variant() -> dict:
     with the course's parts (critic paths, gradient threshold, L2, two learning rates)."""
     config = {**COURSE_CONFIG, "agent": {**COURSE_CONFIG["agent"], "learning_starts": 32}}
     config.pop("exploration")
-    agent = build_agent("td3", gym.make(ENV_ID), config=config, seed=4)
+    agent = build_es_agent("td3", gym.make(ENV_ID), config=config, seed=4)
     opts = _es_options(
         max_generations=3,
         population_actor_steps=3,
@@ -215,9 +215,9 @@ def run_es_variant() -> dict:
 
 
 def run_es_resumed(tmp) -> dict:
-    first = build_agent("td3", gym.make(ENV_ID), config=ES_CONFIG, seed=3)
+    first = build_es_agent("td3", gym.make(ENV_ID), config=ES_CONFIG, seed=3)
     ESTrainer(first, ENV_ID, _es_options(max_generations=2), checkpoint_dir=tmp).train()
-    agent = build_agent("td3", gym.make(ENV_ID), config=ES_CONFIG, seed=99)
+    agent = build_es_agent("td3", gym.make(ENV_ID), config=ES_CONFIG, seed=99)
     trainer = ESTrainer(agent, ENV_ID, _es_options(max_generations=3), checkpoint_dir=tmp)
     return _es_record(trainer, trainer.train(resume=True))
 
@@ -396,7 +396,7 @@ def test_interrupted_run_resumes_as_the_uninterrupted_one(tmp_path, name, build,
 def test_interrupted_es_run_resumes_as_the_uninterrupted_one(tmp_path):
     """Two generations, a checkpoint, a new process's trainer resuming to three: the numbers of
     three generations straight, to the last bit."""
-    straight = build_agent("td3", gym.make(ENV_ID), config=ES_CONFIG, seed=3)
+    straight = build_es_agent("td3", gym.make(ENV_ID), config=ES_CONFIG, seed=3)
     trainer = ESTrainer(straight, ENV_ID, _es_options(max_generations=3))
     whole = _es_record(trainer, trainer.train())
     _assert_same(_run("es_resumed", tmp_path), whole, "es resumed")

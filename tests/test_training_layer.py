@@ -27,6 +27,7 @@ from course_lib.training import (
     ESTrainingOptions,
     TrainingOptions,
     TrainingResult,
+    build_es_agent,
     is_short_mode,
     restore_agent,
     short_mode,
@@ -39,6 +40,10 @@ from course_lib.training.es_rl import cem_weights, update_distribution
 
 def tiny_agent(seed=0, algorithm="td3", **config):
     return build_agent(algorithm, gym.make(ENV_ID, max_episode_steps=50), config={**TINY, **config}, seed=seed)
+
+
+def tiny_es_agent(seed=0, algorithm="td3", **config):
+    return build_es_agent(algorithm, gym.make(ENV_ID, max_episode_steps=50), config={**TINY, **config}, seed=seed)
 
 
 def tiny_es(**kw):
@@ -102,8 +107,8 @@ def test_ray_address_option_goes_to_the_evaluator(monkeypatch):
         return parallel.make_evaluator("none", env_fn, actor, max_steps)
 
     monkeypatch.setattr(algorithm, "make_evaluator", fake)
-    train_es(tiny_agent(), ENV_ID, tiny_es(max_generations=1, parallel_backend="ray", ray_address="auto"))
-    train_es(tiny_agent(), ENV_ID, tiny_es(max_generations=1))
+    train_es(tiny_es_agent(), ENV_ID, tiny_es(max_generations=1, parallel_backend="ray", ray_address="auto"))
+    train_es(tiny_es_agent(), ENV_ID, tiny_es(max_generations=1))
     assert seen == [("ray", {"address": "auto"}), ("none", {"address": None})]
 
 
@@ -169,30 +174,43 @@ def test_estd3_is_an_sb3_algorithm(tmp_path):
 
 
 @pytest.mark.parametrize("algorithm, cls", [("td3", TD3), ("ddpg", DDPG)])
-def test_train_es_trains_the_agent_in_place_and_leaves_its_class_alone(algorithm, cls, tmp_path):
-    agent = tiny_agent(algorithm=algorithm)
-    own = type(agent)  # the course's subclass of SB3's class
-    assert issubclass(own, cls) and not issubclass(own, ESTD3)
+def test_the_es_agent_is_built_as_one_and_trained_in_place(algorithm, cls, tmp_path):
+    """build_es_agent builds the course's agent as an ESTD3 (same networks, same draws as
+    build_agent's); train_es trains that object; its zip is a plain TD3/DDPG zip; an agent that
+    is not an ESTD3 is refused with the line that says how to build one."""
+    agent = tiny_es_agent(algorithm=algorithm)
+    plain = tiny_agent(algorithm=algorithm)
+    assert isinstance(agent, ESTD3) and isinstance(agent, type(plain)) and isinstance(agent, cls)
+    np.testing.assert_array_equal(actor_params(agent), actor_params(plain))
+    assert (agent.actor_learning_rate, agent.gradient_threshold) == (plain.actor_learning_rate, plain.gradient_threshold)
     seen = []
 
-    def condition(model):  # asked of an ESTD3 view of the agent: its own state, not a copy
-        seen.append((isinstance(model, ESTD3), model.__dict__ is agent.__dict__, type(agent) is own))
+    def condition(model):  # asked of the agent itself, not a copy
+        seen.append(model is agent)
         model.save(tmp_path / "asked.zip")  # what the command line's stop condition does
         return True, {}
 
     result = train_es(
         agent, ENV_ID, tiny_es(stop_training_criteria="GenerationReward", stop_training_value=-1e9), stop_condition=condition
     )
-    assert seen == [(True, True, True)] and result.stopped_by == "condition"
-    assert type(agent) is own and not any(k in agent.__dict__ for k in ("search", "es_options", "env_fn"))
-    assert agent.num_timesteps == result.total_steps == 100
-    cls.load(tmp_path / "asked.zip")
+    assert seen == [True] and result.stopped_by == "condition"
+    assert agent.num_timesteps == result.total_steps == 100 and agent.search.generation == 1
+    back = type(plain).load(tmp_path / "asked.zip")  # the search, options and env factory are not in it
+    assert not any(hasattr(back, name) for name in ("search", "es_options", "env_fn"))
+    assert back.gradient_threshold == agent.gradient_threshold
+    with pytest.raises(TypeError, match="build_es_agent"):
+        train_es(plain, ENV_ID, tiny_es())
+    assert plain.num_timesteps == 0
     with pytest.raises(TypeError, match="TD3"):
         ESTrainer(build_agent("sac", gym.make(ENV_ID), config=TINY, seed=0), ENV_ID, tiny_es())
+    with pytest.raises(ValueError, match="TD3 or DDPG"):
+        build_es_agent("sac", gym.make(ENV_ID), config=TINY)
+    with pytest.raises(TypeError, match="subclass of CourseTD3"):
+        build_agent("td3", gym.make(ENV_ID), config=TINY, algorithm_class=SAC)
 
 
 def test_es_save_agent_criterion_saves_the_returned_policy(tmp_path):
-    agent = tiny_agent()
+    agent = tiny_es_agent()
     opts = tiny_es(
         save_agent_criteria="GenerationReward",
         save_agent_value=-1e9,
@@ -219,18 +237,18 @@ class _Interrupt(BaseCallback):
 
 
 def test_interrupted_es_run_resumes_exactly(tmp_path):
-    straight = ESTrainer(tiny_agent(), ENV_ID, tiny_es(max_generations=3, checkpoint_frequency=1))
+    straight = ESTrainer(tiny_es_agent(), ENV_ID, tiny_es(max_generations=3, checkpoint_frequency=1))
     full = straight.train()
     with pytest.raises(KeyboardInterrupt):
         train_es(
-            tiny_agent(),
+            tiny_es_agent(),
             ENV_ID,
             tiny_es(max_generations=3, checkpoint_frequency=1),
             checkpoint_dir=tmp_path,
             callbacks=[_Interrupt(3)],
         )
     assert ESResult.load(tmp_path / "es_result.json").num_generations == 2
-    agent = tiny_agent(seed=7)
+    agent = tiny_es_agent(seed=7)
     resumed = ESTrainer(agent, ENV_ID, tiny_es(max_generations=3, checkpoint_frequency=1), checkpoint_dir=tmp_path)
     res = resumed.train(resume=True)
     assert res.column("fitness") == full.column("fitness")
@@ -244,16 +262,16 @@ def test_checkpoint_of_an_earlier_version_is_refused(tmp_path):
     when read: such a folder is neither resumed nor overwritten without being asked."""
     (tmp_path / "es_state.pkl").write_bytes(pickle.dumps({"generation": 1}))
     with pytest.raises(CheckpointError, match="incomplete|earlier version"):
-        ESTrainer(tiny_agent(), ENV_ID, tiny_es(), checkpoint_dir=tmp_path).train(resume=True)
+        ESTrainer(tiny_es_agent(), ENV_ID, tiny_es(), checkpoint_dir=tmp_path).train(resume=True)
     with pytest.raises(RunExistsError, match="--resume.*--overwrite"):
-        ESTrainer(tiny_agent(), ENV_ID, tiny_es(), checkpoint_dir=tmp_path).train()
-    ESTrainer(tiny_agent(), ENV_ID, tiny_es(max_generations=1), checkpoint_dir=tmp_path).train(overwrite=True)
+        ESTrainer(tiny_es_agent(), ENV_ID, tiny_es(), checkpoint_dir=tmp_path).train()
+    ESTrainer(tiny_es_agent(), ENV_ID, tiny_es(max_generations=1), checkpoint_dir=tmp_path).train(overwrite=True)
     assert not (tmp_path / "es_state.pkl").exists() and (tmp_path / "es_state.json").is_file()
     marker = json.loads((tmp_path / "es_state.json").read_text())
     marker["format"] = 2
     (tmp_path / "es_state.json").write_text(json.dumps(marker))
     with pytest.raises(CheckpointError, match="earlier version"):
-        ESTrainer(tiny_agent(), ENV_ID, tiny_es(), checkpoint_dir=tmp_path).train(resume=True)
+        ESTrainer(tiny_es_agent(), ENV_ID, tiny_es(), checkpoint_dir=tmp_path).train(resume=True)
 
 
 def test_results_round_trip_with_their_stop_state():
@@ -371,11 +389,11 @@ def test_short_mode_is_an_argument(monkeypatch):
     agent = build_agent("td3", gym.make(ENV_ID), config=TINY, seed=0)
     result = train(agent, options=opts, progress_bar=False, short=True)
     assert result.total_steps == 300 and result.info["short_mode"] is True
-    r = train_es(tiny_agent(), ENV_ID, tiny_es(max_generations=50), short=True)
+    r = train_es(tiny_es_agent(), ENV_ID, tiny_es(max_generations=50), short=True)
     assert r.num_generations == 2 and r.info["short_mode"] is True
     monkeypatch.setenv("COURSE_SHORT", "1")
     assert is_short_mode()
-    r = train_es(tiny_agent(), ENV_ID, tiny_es(max_generations=3), short=False)
+    r = train_es(tiny_es_agent(), ENV_ID, tiny_es(max_generations=3), short=False)
     assert r.num_generations == 3 and r.info["short_mode"] is False
     with pytest.raises(TypeError, match="short"):
         train(agent, options=opts, short="yes")
@@ -389,9 +407,10 @@ def test_train_rejects_bad_input(tmp_path):
         train(agent, options=TrainingOptions(max_episodes=1), evaluator={"num_episodes": 1})
     with pytest.raises(ValueError, match="checkpoint_dir"):
         train(agent, options=TrainingOptions(max_episodes=1), resume=True)
+    es_agent = tiny_es_agent()
     with pytest.raises(TypeError, match="ESTrainingOptions"):
-        train_es(agent, ENV_ID, TrainingOptions())
+        train_es(es_agent, ENV_ID, TrainingOptions())
     with pytest.raises(FileNotFoundError, match="Nothing to resume"):
-        train_es(agent, ENV_ID, tiny_es(), checkpoint_dir=tmp_path, resume=True)
+        train_es(es_agent, ENV_ID, tiny_es(), checkpoint_dir=tmp_path, resume=True)
     with pytest.raises(ValueError, match="checkpoint_dir"):
-        ESTrainer(agent, ENV_ID, tiny_es()).train(resume=True)
+        ESTrainer(es_agent, ENV_ID, tiny_es()).train(resume=True)

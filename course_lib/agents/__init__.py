@@ -1,7 +1,7 @@
 """Agent builders: SB3 algorithms configured with the seeds' networks and options."""
 
 from .algorithms import CourseDDPG, CourseSAC, CourseTD3, SeparateLearningRates
-from .builders import ALGORITHMS, build_agent, configure_loaded, load_config
+from .builders import ALGORITHMS, build_agent, load_config
 from .gradients import apply_gradient_threshold, clip_each_parameter
 from .networks import PathQNetwork, SACPathPolicy, TD3PathPolicy, describe
 
@@ -17,7 +17,6 @@ __all__ = [
     "SeparateLearningRates",
     "build_agent",
     "clip_each_parameter",
-    "configure_loaded",
     "describe",
     "load_config",
 ]

@@ -23,10 +23,9 @@ import yaml
 from stable_baselines3.common.noise import NormalActionNoise, OrnsteinUhlenbeckActionNoise
 
 from .algorithms import CourseDDPG, CourseSAC, CourseTD3
-from .gradients import apply_gradient_threshold
 from .networks import SACPathPolicy, ScaledObservation, TD3PathPolicy
 
-__all__ = ["ALGORITHMS", "agent_algorithm", "load_config", "build_agent", "configure_loaded", "action_half_range"]
+__all__ = ["ALGORITHMS", "agent_algorithm", "load_config", "build_agent", "action_half_range"]
 
 ALGORITHMS = {"td3": CourseTD3, "ddpg": CourseDDPG, "sac": CourseSAC}
 #: Training methods whose agent is one of ALGORITHMS (the ES loop trains a TD3 agent).
@@ -83,6 +82,7 @@ def build_agent(
     seed: int | None = 0,
     verbose: int = 0,
     device: str = "cpu",
+    algorithm_class: type | None = None,
     **agent_overrides,
 ):
     """An SB3 agent for ``env`` configured from ``configs/<algorithm>.yaml`` (or ``config``).
@@ -96,12 +96,18 @@ def build_agent(
         A config block; by default the block of ``env.spec.id``.
     seed : int, optional
         Seeds SB3 (torch, numpy, the env's action space).
+    algorithm_class : type, optional
+        The class to build, a subclass of ``ALGORITHMS[algorithm]`` (default: that class), such
+        as the evolution strategy's :class:`~course_lib.training.es_rl.CourseESTD3`.
     **agent_overrides
         Replace entries of the ``agent`` block, e.g. ``learning_starts=100``.
     """
     algorithm = algorithm.lower()
     if algorithm not in ALGORITHMS:
         raise ValueError(f"Unknown algorithm {algorithm!r}; choose one of {sorted(ALGORITHMS)}.")
+    cls = ALGORITHMS[algorithm] if algorithm_class is None else algorithm_class
+    if not (isinstance(cls, type) and issubclass(cls, ALGORITHMS[algorithm])):
+        raise TypeError(f"algorithm_class must be a subclass of {ALGORITHMS[algorithm].__name__}, got {cls!r}.")
     if config is None:
         if env.spec is None:
             raise ValueError("Pass config=... or an env made with gym.make, whose spec id names its config.")
@@ -138,9 +144,7 @@ def build_agent(
         dt = getattr(u, "SAMPLE_TIME", None) or getattr(u, "Ts", None)  # the agent's sample time (s)
         agent_kwargs["action_noise"] = _exploration_noise(config["exploration"], env.action_space, dt)
     agent_kwargs["gradient_threshold"] = config.get("gradient_threshold", 1.0)
-    model = ALGORITHMS[algorithm](
-        _POLICIES[algorithm], env, policy_kwargs=policy_kwargs, seed=seed, verbose=verbose, device=device, **agent_kwargs
-    )
+    model = cls(_POLICIES[algorithm], env, policy_kwargs=policy_kwargs, seed=seed, verbose=verbose, device=device, **agent_kwargs)
     init = nets.get("init", "torch")
     if init == "glorot":
         initialise_glorot(model)
@@ -200,19 +204,3 @@ def initialise_output_layers(model, half_width: float) -> None:
             layer.weight.uniform_(-half_width, half_width)
             layer.bias.uniform_(-half_width, half_width)
     _sync_targets(model)
-
-
-#: ``configure_loaded``'s default: the gradient threshold the model was saved with.
-SAVED = "saved"
-
-
-def configure_loaded(model, gradient_threshold=SAVED):
-    """``model`` (loaded by SB3's ``load``) with the per-parameter gradient threshold
-    (:data:`SAVED`: the one the model was saved with, else 1.0; ``None``: none). The course's
-    algorithms (:mod:`.algorithms`) attach their saved threshold and rates on ``load`` themselves;
-    this also serves a model of SB3's own classes, and a model saved before the threshold was a
-    constructor argument."""
-    if isinstance(gradient_threshold, str) and gradient_threshold == SAVED:
-        gradient_threshold = getattr(model, "gradient_threshold", 1.0)
-    apply_gradient_threshold(model, gradient_threshold)
-    return model

@@ -33,7 +33,7 @@ def _load_agent(lesson, agent_arg: str):
             return load_pretrained(lesson.pretrained)
         except PretrainedError as exc:
             raise SystemExit(f"error: {exc}") from None
-    from ..agents.builders import ALGORITHMS, agent_algorithm, build_agent, configure_loaded
+    from ..agents.builders import ALGORITHMS, agent_algorithm, build_agent
 
     if agent_arg == "untrained":
         config = lesson.load_config()
@@ -47,10 +47,9 @@ def _load_agent(lesson, agent_arg: str):
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            model = ALGORITHMS[agent_algorithm(lesson.algorithm)].load(path, device="cpu")
+            return ALGORITHMS[agent_algorithm(lesson.algorithm)].load(path, device="cpu")
     except Exception as exc:  # SB3 raises several kinds for a broken file
         raise SystemExit(f"error: --agent {path} is not a readable agent file ({_brief(exc)}).") from None
-    return configure_loaded(model)
 
 
 def _saved_algorithm(data: dict) -> str:

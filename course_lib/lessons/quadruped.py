@@ -116,7 +116,7 @@ def stage_one_walker(env: gym.Env | None = None):
     agents (``env``: to train it further). A missing file raises ``FileNotFoundError`` with one
     line: restore it from the repository, or train it again with the command given and copy the
     run's ``final.zip`` there."""
-    from ..agents.builders import ALGORITHMS, configure_loaded
+    from ..agents.builders import ALGORITHMS
     from ..pretrained import pretrained_dir
 
     path = pretrained_dir() / STAGE_ONE_WALKER
@@ -126,8 +126,7 @@ def stage_one_walker(env: gym.Env | None = None):
             f"or train it again with `{_STAGE_ONE_COMMAND}` and copy {_STAGE_ONE_RUN}/final.zip there "
             "(pretrained/stages/README.md)."
         )
-    model = ALGORITHMS[QUADRUPED.algorithm].load(path, env=env, device="cpu")
-    return configure_loaded(model)
+    return ALGORITHMS[QUADRUPED.algorithm].load(path, env=env, device="cpu")  # with its saved rates and threshold
 
 
 # ----------------------------------------------------------------------------------------------

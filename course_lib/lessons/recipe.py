@@ -353,7 +353,7 @@ def train_stage(
     as ``final.zip`` / ``final.result.json`` (:func:`~course_lib.training.checkpoints.save_final`).
     """
     from ..agents.builders import agent_algorithm, build_agent
-    from ..training import ESTrainingOptions, Evaluator, TrainingOptions, train, train_es
+    from ..training import ESTrainingOptions, Evaluator, TrainingOptions, build_es_agent, train, train_es
     from ..training.checkpoints import save_final
 
     if stage.warm_start != (init_from is not None):
@@ -367,7 +367,8 @@ def train_stage(
     reward = dict(lesson.original_reward) if stage.original_reward else {}
     if stage.warm_start:  # a warm start's own agent options (slower learning rates, say) replace the config's
         config["agent"] = {**config.get("agent", {}), **config.get("warm_start", {}).get("agent", {})}
-    agent = build_agent(agent_algorithm(lesson.algorithm), lesson.make_env(**reward), config=config, seed=seed)
+    build = build_es_agent if es_loop else build_agent  # the ES loop's agent is an ESTD3 (TD3's or DDPG's)
+    agent = build(agent_algorithm(lesson.algorithm), lesson.make_env(**reward), config=config, seed=seed)
     if stage.warm_start:  # every network from the saved agent, the rest as configured
         try:
             agent.set_parameters(str(init_from), exact_match=True, device="cpu")
@@ -439,12 +440,11 @@ def _finished(folder: pathlib.Path, seed: int) -> dict | None:
 
 
 def _load_finished(lesson, folder: pathlib.Path, number: int, stage: Stage, record: dict) -> StageOutcome:
-    from ..agents.builders import ALGORITHMS, agent_algorithm, configure_loaded
+    from ..agents.builders import ALGORITHMS, agent_algorithm
     from ..training import ESResult, TrainingResult
 
     algo = ALGORITHMS[agent_algorithm(lesson.algorithm)]
-    model = algo.load(folder / "final.zip", device="cpu")
-    agent = configure_loaded(model)
+    agent = algo.load(folder / "final.zip", device="cpu")
     data = json.loads((folder / "final.result.json").read_text())
     result = (ESResult if "generations" in data else TrainingResult).from_dict(data)
     return StageOutcome(number, stage, agent, result, record["report"], folder, 0.0, record.get("started_from"), loaded=True)

@@ -37,6 +37,7 @@ __all__ = [
     "TrainingMonitor",
     "TrainingOptions",
     "TrainingResult",
+    "build_es_agent",
     "evaluate_policy_returns",
     "is_short_mode",
     "restore_agent",
@@ -50,7 +51,8 @@ _LAZY = {
     **dict.fromkeys(("RunMonitor", "TrainingMonitor", "evaluate_policy_returns"), "callbacks"),
     **dict.fromkeys(("CheckpointError", "restore_agent"), "checkpoints"),
     **dict.fromkeys(
-        ("ESTD3", "DiagonalCEM", "ESResult", "ESTrainer", "ESTrainingOptions", "GenerationMonitor", "train_es"), "es_rl"
+        ("ESTD3", "DiagonalCEM", "ESResult", "ESTrainer", "ESTrainingOptions", "GenerationMonitor", "build_es_agent", "train_es"),
+        "es_rl",
     ),
     **dict.fromkeys(("CRITERIA", "CommonOptions", "Evaluator", "TrainingOptions"), "options"),
     **dict.fromkeys(("RunResult", "TrainingResult"), "results"),

@@ -60,7 +60,8 @@ The package's parts:
 - :mod:`~course_lib.training.es_rl.problem`: the actor parameters as the search space (vectors in
   and out of the actor, the initial variance, episode seeds, the shared buffer, CEM-RL's step);
 - :mod:`~course_lib.training.es_rl.algorithm`: :class:`ESTD3`, the TD3 whose ``learn()`` runs
-  the generations, and :class:`SearchState`;
+  the generations, the course's :class:`CourseESTD3` and :class:`CourseESDDPG` with
+  :func:`build_es_agent`, and :class:`SearchState`;
 - :mod:`~course_lib.training.es_rl.trainer`: :func:`train_es`, :class:`ESTrainer` and
   :class:`GenerationMonitor` (options, history, checkpoints and resume);
 - :mod:`~course_lib.training.es_rl.options` and :mod:`~course_lib.training.es_rl.result`:
@@ -81,14 +82,17 @@ __all__ = [
     "RETURNED_POLICIES",
     "ES_CHECKPOINT_FILES",
     "DiagonalCEM",
+    "ES_ALGORITHMS",
+    "CourseESDDPG",
+    "CourseESTD3",
     "ESTD3",
     "ESResult",
     "ESTrainer",
     "ESTrainingOptions",
     "GenerationMonitor",
     "SearchState",
-    "as_es_td3",
     "bias_mask",
+    "build_es_agent",
     "cem_weights",
     "decay_damping",
     "effective_options",
@@ -107,7 +111,9 @@ __all__ = [
 #: neither the ES loop (:mod:`~course_lib.training.es_rl.algorithm`, :mod:`~course_lib.training.es_rl.trainer`)
 #: nor the SB3 training code they import.
 _LAZY = {
-    **dict.fromkeys(("ESTD3", "SearchState", "as_es_td3", "step_budget"), "algorithm"),
+    **dict.fromkeys(
+        ("ES_ALGORITHMS", "CourseESDDPG", "CourseESTD3", "ESTD3", "SearchState", "build_es_agent", "step_budget"), "algorithm"
+    ),
     **dict.fromkeys(
         ("UPDATE_METHODS", "DiagonalCEM", "cem_weights", "decay_damping", "elite_size", "select_elite", "update_distribution"),
         "cem",

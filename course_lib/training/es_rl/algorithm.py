@@ -8,14 +8,15 @@ TD3's own ``train``; callbacks see each generation through ``on_rollout_start`` 
 its random generator, the best actor) is a :class:`SearchState`, kept apart from the networks.
 The private SB3 names this needs are used through :mod:`course_lib.training.sb3_internals`.
 
-A TD3 (or DDPG) agent built by :func:`course_lib.agents.build_agent` trains as an ESTD3 inside
-:func:`as_es_td3` (a view of the agent's own state, its class untouched), which is how
-:func:`~course_lib.training.es_rl.train_es` trains it in place.
+An agent that the evolution strategy trains is built as one, as any SB3 algorithm is:
+:class:`CourseESTD3` and :class:`CourseESDDPG` are ESTD3 on top of the course's TD3 and DDPG
+(their separate learning rates and gradient threshold), and :func:`build_es_agent` builds them
+from a config as :func:`course_lib.agents.build_agent` builds the others;
+:func:`~course_lib.training.es_rl.train_es` trains such an agent in place.
 """
 
 from __future__ import annotations
 
-import contextlib
 import copy
 import math
 from dataclasses import dataclass
@@ -23,13 +24,14 @@ from dataclasses import dataclass
 import numpy as np
 from stable_baselines3 import TD3
 
+from ...agents.algorithms import CourseDDPG, CourseTD3
 from ..sb3_internals import count_episodes, excluded_save_params, setup_learn, update_progress_remaining
 from .cem import DiagonalCEM
 from .options import RETURNED_POLICIES, ESTrainingOptions
 from .problem import actor_vector, episode_seeds, improve_half, initial_variance, store_transitions
 from .workers import InProcessEvaluator, make_env_fn, make_evaluator
 
-__all__ = ["ESTD3", "SearchState", "as_es_td3", "step_budget"]
+__all__ = ["ES_ALGORITHMS", "CourseESDDPG", "CourseESTD3", "ESTD3", "SearchState", "build_es_agent", "step_budget"]
 
 
 def step_budget(options: ESTrainingOptions) -> int:
@@ -156,15 +158,18 @@ class ESTD3(TD3):
         builds its own.
 
     ``learn()`` continues the search in ``search`` (a :class:`SearchState`), starting one
-    (:meth:`start_search`) when there is none. ``agent.save`` saves the TD3 agent alone (a zip
-    that ``TD3.load`` reads); the search goes into the evolution strategy's checkpoints.
+    (:meth:`start_search`) when there is none; :meth:`set_search` gives it other options, env
+    factory or search between calls. ``agent.save`` saves the TD3 agent alone (a zip that
+    ``TD3.load`` reads); the search goes into the evolution strategy's checkpoints.
     """
 
     def __init__(self, policy, env, *, es_options: ESTrainingOptions | None = None, env_fn=None, **kwargs):
         super().__init__(policy, env, **kwargs)
-        self._attach(es_options, env_fn, None)
+        self.set_search(es_options, env_fn, None)
 
-    def _attach(self, es_options, env_fn, search) -> None:
+    def set_search(self, es_options: ESTrainingOptions | None, env_fn=None, search: SearchState | None = None) -> None:
+        """The options (``None``: the defaults), the env factory (a gym env id or a callable) and
+        the search (``None``: a fresh one at the next ``learn``) that ``learn`` runs with."""
         es_options = ESTrainingOptions() if es_options is None else es_options
         if not isinstance(es_options, ESTrainingOptions):
             raise TypeError(f"es_options must be an ESTrainingOptions, got {type(es_options).__name__}.")
@@ -326,40 +331,29 @@ class ESTD3(TD3):
         return n, critic, actor
 
 
-_ES_CLASSES: dict[type, type] = {TD3: ESTD3}
+class CourseESTD3(ESTD3, CourseTD3):
+    """ESTD3 on the course's TD3 (:class:`~course_lib.agents.algorithms.CourseTD3`: separate actor
+    and critic learning rates, the gradient threshold): the biped's agent."""
 
 
-def _es_class(cls: type) -> type:
-    """ESTD3, or for a subclass of TD3 (SB3's DDPG, say) the ESTD3 of that class."""
-    if cls not in _ES_CLASSES:
-        _ES_CLASSES[cls] = type(f"ES{cls.__name__}", (ESTD3, cls), {"__module__": __name__})
-    return _ES_CLASSES[cls]
+class CourseESDDPG(ESTD3, CourseDDPG):
+    """ESTD3 on the course's DDPG (:class:`~course_lib.agents.algorithms.CourseDDPG`): one critic,
+    no target smoothing, the actor updated every step; the quadruped's evolution-strategy stage."""
 
 
-@contextlib.contextmanager
-def as_es_td3(agent, es_options: ESTrainingOptions, env_fn, search: SearchState | None = None):
-    """``agent`` (an SB3 TD3 or DDPG, the course's or SB3's own) seen as an :class:`ESTD3`
-    inside the block, trained in place.
+#: The agent that the evolution strategy trains, for each algorithm of ``configs/<algorithm>.yaml``.
+ES_ALGORITHMS = {"td3": CourseESTD3, "ddpg": CourseESDDPG}
 
-    The view is an instance of the ESTD3 of the agent's class that shares the agent's attribute
-    dictionary: one state (networks, optimisers, replay buffer, counters, logger), seen through
-    two classes, so ESTD3's ``learn`` trains the caller's agent as SB3 trains any algorithm, and
-    the agent's own class is never touched. ``es_options``, ``env_fn`` and ``search`` are
-    attached for the block and removed afterwards (ESTD3 leaves them out of ``save``). An
-    ESTD3 is used as it is (with the given options, env factory and search).
-    """
-    if not isinstance(agent, TD3):
-        raise TypeError(f"The evolution strategy trains an SB3 TD3 or DDPG agent, got {type(agent).__name__}.")
-    if isinstance(agent, ESTD3):
-        agent._attach(es_options, env_fn, search)
-        yield agent
-        return
-    cls = _es_class(type(agent))
-    view = cls.__new__(cls)
-    view.__dict__ = agent.__dict__  # the same dictionary, not a copy: what the view learns, the agent has
-    try:
-        view._attach(es_options, env_fn, search)
-        yield view
-    finally:
-        for name in _ES_ATTRIBUTES:
-            agent.__dict__.pop(name, None)
+
+def build_es_agent(algorithm: str, env, config: dict | None = None, seed: int | None = 0, **kwargs):
+    """:func:`course_lib.agents.build_agent`'s agent (same config, same networks, same random
+    draws) as the evolution strategy's: a :class:`CourseESTD3` for ``"td3"`` (and ``"es_td3"``),
+    a :class:`CourseESDDPG` for ``"ddpg"``. ``kwargs`` go to ``build_agent``."""
+    from ...agents.builders import agent_algorithm, build_agent
+
+    name = agent_algorithm(str(algorithm))
+    if name not in ES_ALGORITHMS:
+        raise ValueError(
+            f"The evolution strategy trains a TD3 or DDPG agent; choose one of {sorted(ES_ALGORITHMS)}, got {algorithm!r}."
+        )
+    return build_agent(name, env, config=config, seed=seed, algorithm_class=ES_ALGORITHMS[name], **kwargs)

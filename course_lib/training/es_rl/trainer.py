@@ -1,7 +1,8 @@
 """The evolution strategy's trainer: options, history, checkpoints and resume around :class:`ESTD3`.
 
-:func:`train_es` (and :class:`ESTrainer` behind it) trains an SB3 TD3 agent in place: the agent
-runs as an :class:`~course_lib.training.es_rl.algorithm.ESTD3` whose ``learn`` is watched by a
+:func:`train_es` (and :class:`ESTrainer` behind it) trains an
+:class:`~course_lib.training.es_rl.algorithm.ESTD3` in place (an agent of
+:func:`~course_lib.training.es_rl.algorithm.build_es_agent`): its ``learn`` is watched by a
 :class:`GenerationMonitor`, the generation-by-generation kind of the training monitor that the
 SB3 path uses (same stop and save criteria, stop condition, checkpoints and progress bar).
 """
@@ -15,7 +16,6 @@ from collections.abc import Callable
 
 import gymnasium as gym
 import numpy as np
-from stable_baselines3 import TD3
 
 from ..callbacks import RunMonitor
 from ..checkpoints import (
@@ -32,7 +32,7 @@ from ..checkpoints import (
     write_checkpoint,
 )
 from ..train import SHORT_MODE_STEPS, resolve_short
-from .algorithm import SearchState, as_es_td3, step_budget
+from .algorithm import ESTD3, SearchState, step_budget
 from .options import RETURNED_POLICIES, ESTrainingOptions
 from .problem import acting_with, actor_vector, episode_seeds, improve_half, load_actor_vector, num_parameters
 from .result import ESResult
@@ -170,8 +170,9 @@ class ESTrainer:
 
     Parameters
     ----------
-    agent : stable_baselines3.TD3
-        Built by :func:`course_lib.agents.build_agent`; trained in place. Its actor is the
+    agent : ESTD3
+        Built by :func:`~course_lib.training.es_rl.algorithm.build_es_agent` (or as an
+        :class:`~course_lib.training.es_rl.algorithm.ESTD3`); trained in place. Its actor is the
         template of every individual and its replay buffer is the shared buffer.
     env_fn : str, EnvMaker or callable
         A lesson's env factory (``lesson.env_maker(**kwargs)``, a
@@ -211,9 +212,10 @@ class ESTrainer:
         short: bool | None = None,
         callbacks=(),
     ):
-        if not isinstance(agent, TD3):
+        if not isinstance(agent, ESTD3):
             raise TypeError(
-                f"ESTrainer needs an SB3 TD3/DDPG agent (with .actor and .replay_buffer), got {type(agent).__name__}."
+                f"The evolution strategy trains an ESTD3 (a TD3 or DDPG agent whose learn() runs generations), got "
+                f"{type(agent).__name__}: build it with course_lib.training.build_es_agent(algorithm, env, config, seed)."
             )
         if agent.replay_buffer.n_envs != 1:
             raise ValueError("ESTrainer fills the replay buffer one transition at a time: build the agent on a single env.")
@@ -351,8 +353,8 @@ class ESTrainer:
         self.result.info["short_mode"] = self.short
         remaining = max(1, step_budget(opts) - (self.agent.num_timesteps if resume else 0))
         monitor = GenerationMonitor(opts, self.result, self.checkpoint_dir, self.stop_condition, saved_options=self.options)
-        with as_es_td3(self.agent, opts, self.env_fn, self.search) as algorithm:
-            algorithm.learn(total_timesteps=remaining, callback=[monitor, *self.callbacks], reset_num_timesteps=not resume)
+        self.agent.set_search(opts, self.env_fn, self.search)
+        self.agent.learn(total_timesteps=remaining, callback=[monitor, *self.callbacks], reset_num_timesteps=not resume)
         self._finish(opts)
         return self.result
 
@@ -407,7 +409,9 @@ def train_es(
     short: bool | None = None,
     callbacks=(),
 ) -> ESResult:
-    """Train ``agent`` (an SB3 TD3) with the evolution strategy; see :class:`ESTrainer`.
+    """Train ``agent`` (an :class:`~course_lib.training.es_rl.algorithm.ESTD3`, from
+    :func:`~course_lib.training.es_rl.algorithm.build_es_agent`) with the evolution strategy; see
+    :class:`ESTrainer`.
 
     ``stop_condition(agent) -> (bool, report)``, if given, is asked each time the stop criterion
     is met, with ``agent.actor`` holding the policy that would be returned: training stops only
