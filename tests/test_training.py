@@ -8,7 +8,7 @@ import pytest
 import torch as th
 
 import course_lib  # noqa: F401
-from course_lib.agents import apply_gradient_threshold, build_agent, clip_each_parameter, describe, load_config
+from course_lib.agents import build_agent, clip_each_parameter, describe, load_config
 from course_lib.agents.networks import PathQNetwork
 from course_lib.training import Evaluator, TrainingOptions, TrainingResult, train
 
@@ -125,13 +125,14 @@ def test_threshold_applies_inside_optimizer_steps():
     opt.step()
     handle.remove()
     assert max(seen) == pytest.approx(1.0, rel=1e-5)
-    apply_gradient_threshold(agent, None)  # removable
+    agent.set_gradient_threshold(None)  # removable
     for p in params:
         p.grad = th.full_like(p, 10.0)
     opt.step()
     assert max(th.linalg.vector_norm(p.grad).item() for p in params) > 1.0
-    with pytest.raises(ValueError):
-        apply_gradient_threshold(agent, -1.0)
+    assert agent.gradient_threshold is None  # what save keeps
+    with pytest.raises(ValueError, match="positive"):
+        agent.set_gradient_threshold(-1.0)
 
 
 # ----------------------------------------------------------------------------- options

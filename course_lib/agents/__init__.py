@@ -2,7 +2,7 @@
 
 from .algorithms import CourseDDPG, CourseSAC, CourseTD3, SeparateLearningRates
 from .builders import ALGORITHMS, build_agent, load_config
-from .gradients import apply_gradient_threshold, clip_each_parameter
+from .gradients import clip_each_parameter
 from .networks import PathQNetwork, SACPathPolicy, TD3PathPolicy, describe
 
 __all__ = [
@@ -10,7 +10,6 @@ __all__ = [
     "PathQNetwork",
     "SACPathPolicy",
     "TD3PathPolicy",
-    "apply_gradient_threshold",
     "CourseDDPG",
     "CourseSAC",
     "CourseTD3",

@@ -10,16 +10,14 @@ optimiser its own fixed rate afterwards (``None``: SB3's shared rate). They also
 that L2 norm before every optimiser step, :mod:`.gradients`; ``None``: no clip), attached to the
 optimisers whenever SB3 sets the model up. SB3 saves and loads all three with the rest of the
 model's attributes and sets a loaded model up again, so a loaded agent keeps its rates and its
-threshold.
+threshold (``agent.set_gradient_threshold`` changes it).
 """
 
 from __future__ import annotations
 
-import math
-
 from stable_baselines3 import DDPG, SAC, TD3
 
-from .gradients import apply_gradient_threshold
+from .gradients import checked_threshold, optimizers_of, set_threshold_hooks
 
 __all__ = ["CourseDDPG", "CourseSAC", "CourseTD3", "SeparateLearningRates"]
 
@@ -45,12 +43,9 @@ class SeparateLearningRates:
         for name, rate in (("actor", actor_learning_rate), ("critic", critic_learning_rate)):
             if rate is not None and not (isinstance(rate, (int, float)) and rate > 0):
                 raise ValueError(f"The {name} learning rate must be a positive number or None, got {rate!r}.")
-        if gradient_threshold is not None and not (isinstance(gradient_threshold, (int, float)) and gradient_threshold > 0):
-            raise ValueError(f"The gradient threshold must be a positive number or None, got {gradient_threshold!r}.")
         self.actor_learning_rate = None if actor_learning_rate is None else float(actor_learning_rate)
         self.critic_learning_rate = None if critic_learning_rate is None else float(critic_learning_rate)
-        finite = gradient_threshold is not None and not math.isinf(gradient_threshold)
-        self.gradient_threshold = float(gradient_threshold) if finite else None
+        self.gradient_threshold = checked_threshold(gradient_threshold)
         super().__init__(*args, **kwargs)
 
     def _own_rates(self) -> list:
@@ -66,7 +61,13 @@ class SeparateLearningRates:
     def _setup_model(self) -> None:
         super()._setup_model()
         self._set_own_rates()  # from the start (and after load, which sets the model up again)
-        apply_gradient_threshold(self, self.gradient_threshold)  # on the optimisers SB3 has just built
+        set_threshold_hooks(optimizers_of(self).values(), self.gradient_threshold)  # on the optimisers SB3 has just built
+
+    def set_gradient_threshold(self, threshold: float | None) -> None:
+        """Clip each parameter's gradient to ``threshold`` from the next update on (``None``: no
+        clip); ``save`` keeps it."""
+        self.gradient_threshold = checked_threshold(threshold)
+        set_threshold_hooks(optimizers_of(self).values(), self.gradient_threshold)
 
     def _update_learning_rate(self, optimizers) -> None:
         super()._update_learning_rate(optimizers)  # SB3's schedule (and its log entry), then each network's own

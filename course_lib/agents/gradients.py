@@ -6,7 +6,9 @@ step. SB3's off-policy algorithms have no such option and their ``train`` steps 
 itself, with no call between the backward pass and the step to override; so this is the one
 place the course reaches into SB3's objects: a step pre-hook on each optimiser (torch's public
 ``register_step_pre_hook``) rescales each parameter's gradient whose norm exceeds the threshold
-before every ``optimizer.step()``. No training loop is forked.
+before every ``optimizer.step()``. No training loop is forked. The course's algorithms
+(:mod:`.algorithms`) register these hooks whenever SB3 sets a model up and keep the threshold as
+a constructor argument, so ``save`` and ``load`` keep it; ``agent.set_gradient_threshold`` changes it.
 """
 
 from __future__ import annotations
@@ -15,7 +17,7 @@ import math
 
 import torch as th
 
-__all__ = ["clip_each_parameter", "apply_gradient_threshold", "optimizers_of"]
+__all__ = ["checked_threshold", "clip_each_parameter", "optimizers_of", "set_threshold_hooks"]
 
 _HOOK_ATTR = "_course_gradient_threshold"
 
@@ -55,26 +57,31 @@ def optimizers_of(model) -> dict[str, th.optim.Optimizer]:
     return found
 
 
-def apply_gradient_threshold(model, threshold: float | None = 1.0):
-    """Clip each learnable parameter's gradient to ``threshold`` (L2) in every update of ``model``.
+def checked_threshold(threshold) -> float | None:
+    """``threshold`` as a float, or ``None`` for no clip (``None`` or ``inf``); a threshold that is
+    not a positive number raises ``ValueError``."""
+    if threshold is None:
+        return None
+    if isinstance(threshold, bool) or not isinstance(threshold, (int, float)) or not threshold > 0:
+        raise ValueError(f"The gradient threshold must be a positive number or None, got {threshold!r}.")
+    return None if math.isinf(threshold) else float(threshold)
 
-    Idempotent: calling it again replaces the previous threshold. ``None`` or ``inf`` removes it.
-    Call it again after ``Model.load`` (which builds new optimisers); the course's loaders do.
-    """
-    if threshold is not None and not (threshold > 0):
-        raise ValueError(f"gradient threshold must be positive, got {threshold}.")
-    for opt in optimizers_of(model).values():
+
+def set_threshold_hooks(optimizers, threshold: float | None) -> None:
+    """Clip each learnable parameter's gradient to ``threshold`` (L2) before every step of each of
+    ``optimizers``: one step pre-hook each, replacing the one an earlier call registered
+    (``None``: the hooks are removed)."""
+    threshold = checked_threshold(threshold)
+    for opt in optimizers:
         old = getattr(opt, _HOOK_ATTR, None)
         if old is not None:
             old.remove()
             setattr(opt, _HOOK_ATTR, None)
-        if threshold is None or math.isinf(threshold):
+        if threshold is None:
             continue
 
-        def hook(optimizer, args, kwargs, _t=float(threshold)):
+        def hook(optimizer, args, kwargs, _t=threshold):
             for group in optimizer.param_groups:
                 clip_each_parameter(group["params"], _t)
 
         setattr(opt, _HOOK_ATTR, opt.register_step_pre_hook(hook))
-    model.gradient_threshold = threshold
-    return model
