@@ -524,7 +524,7 @@ def test_the_workers_own_modules_make_a_lessons_env_without_sb3():
 def test_the_training_packages_names_load_lazily_and_are_the_modules_own():
     """``course_lib.training`` and ``course_lib.training.es_rl`` load their names at first use
     (so that a worker's import of the evaluators imports nothing else); each name is its module's,
-    and ``course_lib.training.train`` stays the function, whichever is imported first."""
+    and ``course_lib.training.train`` is the function, also once the SB3 loop's module is imported."""
     import importlib
     import json
     import os
@@ -541,9 +541,9 @@ def test_the_training_packages_names_load_lazily_and_are_the_modules_own():
         with pytest.raises(AttributeError, match="has no attribute 'no_such_name'"):
             package.no_such_name  # noqa: B018
     code = (
-        "import json, sys, course_lib.training.train, course_lib.training as t; import course_lib;"
+        "import json, sys, course_lib.training.sb3_loop, course_lib.training as t; import course_lib;"
         "from course_lib.training import train;"
-        "print(json.dumps([t.train is sys.modules['course_lib.training.train'].train, train is t.train,"
+        "print(json.dumps([t.train is sys.modules['course_lib.training.sb3_loop'].train, train is t.train,"
         " course_lib.train is t.train, t.checkpoints.__name__]))"
     )
     result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300, env=os.environ.copy())

@@ -148,7 +148,7 @@ DESIGN_LABELS = {
 def reward_design_episodes(short: bool | None = None) -> int:
     """Resets for the reward-design table: :data:`REWARD_DESIGN_EPISODES`, or
     :data:`SHORT_REWARD_DESIGN_EPISODES` in short mode (``short``; ``None``: as ``COURSE_SHORT`` says)."""
-    from ..training.train import resolve_short
+    from ..training.sb3_loop import resolve_short
 
     return SHORT_REWARD_DESIGN_EPISODES if resolve_short(short) else REWARD_DESIGN_EPISODES
 
@@ -163,7 +163,7 @@ def reward_design_agents(stage_one=None, env: gym.Env | None = None, short: bool
     ``COURSE_SHORT`` says) the learner's walker is left out: a token budget teaches nothing, and
     the shipped stage-1 walker stands in for it."""
     from ..pretrained import load_pretrained
-    from ..training.train import resolve_short
+    from ..training.sb3_loop import resolve_short
 
     agents = {}
     if stage_one is not None and not resolve_short(short):

@@ -400,7 +400,7 @@ def train_stage(
         result = train(agent, options=options, evaluator=evaluator, progress_bar=progress, **common)
     wall = time.perf_counter() - t0
     saved_in = save_final(agent, result, folder)  # elsewhere, with a warning, where the folder cannot be written
-    from ..training.train import resolve_short
+    from ..training.sb3_loop import resolve_short
 
     quick = resolve_short(short)  # a token budget's agent: the bar on a few resets, as a hint
     episodes = min(SHORT_BAR_EPISODES, lesson.bar.episodes) if quick else None

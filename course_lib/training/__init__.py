@@ -9,14 +9,11 @@ result (:class:`~course_lib.training.results.RunResult`), the training monitor
 
 The names below load from their modules at their first use (PEP 562), so that importing a
 module of this package imports only what that module needs: an ES evaluation worker, which
-imports :mod:`course_lib.training.es_rl.evaluators`, gets neither :mod:`~course_lib.training.train`
+imports :mod:`course_lib.training.es_rl.evaluators`, gets neither :mod:`~course_lib.training.sb3_loop`
 nor :mod:`~course_lib.training.callbacks` (``tests/test_es_rl.py`` checks it).
 """
 
 from __future__ import annotations
-
-import sys
-import types
 
 from .._lazy import lazy_names
 
@@ -56,24 +53,9 @@ _LAZY = {
     ),
     **dict.fromkeys(("CRITERIA", "CommonOptions", "Evaluator", "TrainingOptions"), "options"),
     **dict.fromkeys(("RunResult", "TrainingResult"), "results"),
-    **dict.fromkeys(("SHORT_MODE_STEPS", "is_short_mode", "short_mode", "train"), "train"),
+    **dict.fromkeys(("SHORT_MODE_STEPS", "is_short_mode", "short_mode", "train"), "sb3_loop"),
 }
 assert set(_LAZY) == set(__all__)
 
 
 __getattr__, __dir__ = lazy_names(__name__, _LAZY)
-
-
-class _Package(types.ModuleType):
-    """This package's module type. Importing a submodule sets the package's attribute of that
-    name to it; for the submodule ``train`` that would hide the function :func:`train`, which
-    the package has always named ``train`` (as it did when it imported its names eagerly): the
-    attribute stays the function."""
-
-    def __setattr__(self, name, value):
-        if name == "train" and isinstance(value, types.ModuleType) and value.__name__ == f"{__name__}.train":
-            value = value.train
-        super().__setattr__(name, value)
-
-
-sys.modules[__name__].__class__ = _Package

@@ -31,7 +31,7 @@ from ..checkpoints import (
     unreadable,
     write_checkpoint,
 )
-from ..train import SHORT_MODE_STEPS, resolve_short
+from ..sb3_loop import SHORT_MODE_STEPS, resolve_short
 from .algorithm import ESTD3, SearchState, step_budget
 from .options import RETURNED_POLICIES, ESTrainingOptions
 from .problem import acting_with, actor_vector, episode_seeds, improve_half, load_actor_vector, num_parameters
