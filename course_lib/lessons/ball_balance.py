@@ -403,25 +403,14 @@ class RobustBallBalanceLesson(BallBalanceLesson):
         balls = {label: ROBUST_BALLS[label] for label in bar["balls"]} if balls is None else dict(balls)
         if not balls:
             raise ValueError("balls: give at least one ball, {label: env keywords}.")
-        per_ball, passed = {}, True
+        per_ball = {}
         for label, kwargs in balls.items():
             env = self.make_env(randomize_ball=False, **kwargs)  # this ball, not a training draw
-            try:
-                runs = [self.simulate(agent, env=env, seed=seed + i) for i in range(episodes)]
-            finally:
-                env.close()
-            returns = [r["return"] for r in runs]
-            falls = int(sum(r["fell"] for r in runs))
-            ok = float(np.mean(returns)) >= bar["mean_return"] and falls == 0
-            passed = passed and ok
-            per_ball[label] = {
-                "passed": ok,
-                "mean_return": float(np.mean(returns)),
-                "min_return": float(np.min(returns)),
-                "falls": falls,
-            }
-            if stop_early and not ok:
+            report = self.score(agent, env, episodes, seed, max_falls=0)
+            per_ball[label] = {key: report[key] for key in ("passed", "mean_return", "min_return", "falls")}
+            if stop_early and not report["passed"]:
                 break
+        passed = all(b["passed"] for b in per_ball.values())
         return {
             "passed": bool(passed),
             "episodes": episodes * len(per_ball),

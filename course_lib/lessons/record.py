@@ -221,8 +221,14 @@ class Lesson:
         if "mean_return" not in thresholds:
             raise ValueError(f"Lesson {self.name!r}: a bar without a check of its own needs a 'mean_return' threshold.")
         episodes = self.bar.episodes if episodes is None else episodes
-        max_falls = int(thresholds.get("max_falls", 0))
-        env = self.make_env()
+        return self.score(agent, self.make_env(), episodes, seed, int(thresholds.get("max_falls", 0)), stop_early)
+
+    def score(self, agent, env: gym.Env, episodes: int, seed: int = 0, max_falls: int = 0, stop_early: bool = False) -> dict:
+        """The mean-return rule on ``env`` (closed after): ``episodes`` greedy episodes
+        (:meth:`simulate`, resets ``seed, seed + 1, ...``) pass when their mean return is at least
+        ``bar["mean_return"]`` and at most ``max_falls`` end by the env's termination.
+        ``stop_early``: stop at the first fall past ``max_falls``. The report: ``passed``,
+        ``episodes`` (those run), ``falls``, ``mean_return``, ``min_return`` and ``returns``."""
         runs = []
         try:
             for i in range(episodes):
@@ -234,7 +240,7 @@ class Lesson:
         returns = [r["return"] for r in runs]
         falls = sum(r["fell"] for r in runs)
         return {
-            "passed": bool(float(np.mean(returns)) >= float(thresholds["mean_return"]) and falls <= max_falls),
+            "passed": bool(float(np.mean(returns)) >= float(self.bar["mean_return"]) and falls <= max_falls),
             "episodes": len(runs),
             "falls": int(falls),
             "mean_return": float(np.mean(returns)),
