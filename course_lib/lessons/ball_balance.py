@@ -7,8 +7,8 @@ import numpy as np
 
 from ..envs.kinova_ball_balance import BallParameters, KinovaBallBalanceEnv
 from . import generic
-from .recipe import Stage
 from .record import Bar, Lesson
+from .stages import Stage
 
 __all__ = [
     "ACTION_NAMES",

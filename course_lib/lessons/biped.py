@@ -10,7 +10,7 @@ import numpy as np
 
 from ..envs.biped import JOINTS, BipedWalkEnv, leg_angles, stand_pd_action
 from .common import course_reward_stage, walking_bar
-from .recipe import Stage
+from .stages import Stage
 from .walking import WalkingLesson
 
 __all__ = [

@@ -141,7 +141,7 @@ def course_reward_stage(summary: str, minutes: tuple[float, float], confirm: int
     """A walking lesson's last stage: from the stage before's walker, on the course's reward (the
     fall costs), until the agent passes the bar and the bar again on ``confirm`` more resets
     (at most the bar's falls in all of them, with and without the action noise)."""
-    from .recipe import Stage
+    from .stages import Stage
 
     return Stage("course_reward", summary, warm_start=True, until="bar", confirm=confirm, minutes=minutes)
 

@@ -87,7 +87,7 @@ def train_stage(lesson, number: int, seed: int = 0, init_from=None):
     interrupted goes on from its last checkpoint; either way the cell says so. A stage that
     starts from the stage before takes that stage's agent from this notebook's run (in short
     mode, where that agent is barely trained, the shipped one) unless ``init_from`` is given.
-    Returns the stage's :class:`~course_lib.lessons.recipe.StageOutcome` (``.agent``, ``.result``,
+    Returns the stage's :class:`~course_lib.lessons.stages.StageOutcome` (``.agent``, ``.result``,
     ``.report``: the bar's, ``.passed``).
     """
     stage = lesson.recipe[number - 1]

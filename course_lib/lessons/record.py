@@ -144,7 +144,7 @@ class Lesson:
 
     @property
     def recipe(self) -> tuple:
-        """The stages that make the shipped agent, in order (:class:`~course_lib.lessons.recipe.Stage`)."""
+        """The stages that make the shipped agent, in order (:class:`~course_lib.lessons.stages.Stage`)."""
         from .recipe import Stage
 
         return tuple(self.stages) if self.stages else (Stage("agent", f"{self.algorithm.upper()} from scratch"),)

@@ -9,8 +9,8 @@ import numpy as np
 
 from ..envs.water_tank import TankParameters, WaterTankEnv, watertank_requirement
 from . import generic
-from .recipe import Stage
 from .record import Bar, Lesson
+from .stages import Stage
 
 __all__ = [
     "WATERTANK",
