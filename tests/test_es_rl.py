@@ -108,6 +108,9 @@ def test_es_config_builds_agent_and_options():
     agent = build_agent("td3", gym.make(ENV_ID), config=cfg, seed=0)
     assert o.population_size == 6 and agent.batch_size == 128
     assert agent.target_policy_noise == pytest.approx(0.2)  # 0.4 N m on a 2 N m half range
+    es_agent = build_es_agent("es_td3", gym.make(ENV_ID), seed=0)  # without a config: es_td3.yaml's block
+    assert es_agent.batch_size == 128 and es_agent.target_policy_noise == pytest.approx(0.2)
+    np.testing.assert_array_equal(actor_params(es_agent), actor_params(agent))
 
 
 def test_biped_agent_is_the_originals_td3():

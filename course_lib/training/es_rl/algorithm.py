@@ -347,13 +347,18 @@ ES_ALGORITHMS = {"td3": CourseESTD3, "ddpg": CourseESDDPG}
 
 def build_es_agent(algorithm: str, env, config: dict | None = None, seed: int | None = 0, **kwargs):
     """:func:`course_lib.agents.build_agent`'s agent (same config, same networks, same random
-    draws) as the evolution strategy's: a :class:`CourseESTD3` for ``"td3"`` (and ``"es_td3"``),
-    a :class:`CourseESDDPG` for ``"ddpg"``. ``kwargs`` go to ``build_agent``."""
-    from ...agents.builders import agent_algorithm, build_agent
+    draws) as the evolution strategy's: a :class:`CourseESTD3` for ``"td3"`` and ``"es_td3"``, a
+    :class:`CourseESDDPG` for ``"ddpg"``. Without ``config``, the env's block of
+    ``configs/<algorithm>.yaml`` (``es_td3.yaml`` for ``"es_td3"``). ``kwargs`` go to ``build_agent``."""
+    from ...agents.builders import agent_algorithm, build_agent, load_config
 
     name = agent_algorithm(str(algorithm))
     if name not in ES_ALGORITHMS:
         raise ValueError(
             f"The evolution strategy trains a TD3 or DDPG agent; choose one of {sorted(ES_ALGORITHMS)}, got {algorithm!r}."
         )
+    if config is None and name != str(algorithm).lower():  # "es_td3": its own config file
+        if env.spec is None:
+            raise ValueError("Pass config=... or an env made with gym.make, whose spec id names its config.")
+        config = load_config(str(algorithm), env.spec.id)
     return build_agent(name, env, config=config, seed=seed, algorithm_class=ES_ALGORITHMS[name], **kwargs)
