@@ -45,6 +45,7 @@ from updates import measure_lesson  # noqa: E402
 from updates import report as update_report  # noqa: E402
 
 from course_lib.lessons import LESSONS  # noqa: E402
+from course_lib.lessons.recipe import trained_by_es  # noqa: E402
 
 DEFAULT_OUTPUT = pathlib.Path(__file__).resolve().parent / "README.md"
 
@@ -107,7 +108,7 @@ def main(argv=None) -> int:
         log(f"{lesson.name}: environment steps ...")
         env_results.append(environment_rates(lesson, budget))
         log(f"{lesson.name}: training steps ...")
-        if lesson.training_kind == "sb3":  # ES-RL lessons are timed per generation below
+        if any(not trained_by_es(lesson, stage) for stage in lesson.recipe):  # the ES stages: per generation, below
             train_results.append(training_rates(lesson, budget))
     es_results = es_timings(generations=2 if args.quick else 4, repeats=1 if args.quick else 3)
     section = results_section(env_results, train_results, budget, time.perf_counter() - start, es_results)

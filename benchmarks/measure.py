@@ -47,7 +47,15 @@ from measure_env import (  # noqa: E402
     run_env,
     water_tank_reference,
 )
-from measure_es import DEMONSTRATION, ESResult, es_cases, es_generation_seconds, es_timings, population_evaluation_seconds  # noqa: E402
+from measure_es import (  # noqa: E402
+    DEMONSTRATION,
+    ESCase,
+    ESResult,
+    es_cases,
+    es_generation_seconds,
+    es_timings,
+    population_evaluation_seconds,
+)
 from measure_training import (  # noqa: E402
     TrainResult,
     course_agent,
@@ -95,6 +103,7 @@ __all__ = [
     "with_threads",
     "training_rates",
     "DEMONSTRATION",
+    "ESCase",
     "es_cases",
     "ESResult",
     "es_generation_seconds",

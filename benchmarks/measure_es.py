@@ -1,7 +1,7 @@
 """3. ES-TD3 (:func:`es_timings`, an :class:`ESResult` per case of :func:`es_cases`: every
-lesson trained by the ES loop, on its own env, and Pendulum, the ES config's quick
-demonstration): a generation's mean wall time, and evaluating a population by one in-process
-worker and by two worker processes.
+lesson with a stage trained by the ES loop, on its own env with that stage's config, and
+Pendulum, the ES config's quick demonstration): a generation's mean wall time, and evaluating a
+population by one in-process worker and by two worker processes.
 
 Import it through :mod:`measure`, which first removes short mode (``COURSE_SHORT``) from the environment.
 """
@@ -13,20 +13,42 @@ from dataclasses import dataclass
 import numpy as np
 from measure_budgets import SEED, log, timed
 
-from course_lib.agents.builders import build_agent, load_config
+from course_lib.agents.builders import agent_algorithm, load_config
 from course_lib.envs import EnvMaker
 from course_lib.lessons import LESSONS
-
-#: The ES config's demonstration env beside the lessons: (env factory, steps per episode).
-DEMONSTRATION = (EnvMaker("Pendulum-v1", {}), 200)
+from course_lib.lessons.recipe import stage_config, trained_by_es
 
 
-def es_cases() -> list[tuple[EnvMaker, int]]:
-    """(env factory, steps per episode): each lesson trained by the ES loop, its env as
-    ``lesson.env_maker()`` makes it (what its ES stage's workers get) and its episodes of up to
-    the registration's time limit, then :data:`DEMONSTRATION`."""
-    lessons = [lesson for lesson in LESSONS.values() if lesson.training_kind == "es"]
-    return [*((lesson.env_maker(), int(lesson.max_episode_steps)) for lesson in lessons), DEMONSTRATION]
+@dataclass(frozen=True)
+class ESCase:
+    """What one ES timing runs: the env (what the stage's workers get), the agent's algorithm
+    (``"td3"`` or ``"ddpg"``), the config block it is built and searched with, and the steps of
+    an episode."""
+
+    env: EnvMaker
+    algorithm: str
+    config: dict
+    max_steps: int
+
+
+#: The ES config's demonstration env beside the lessons.
+DEMONSTRATION = ESCase(EnvMaker("Pendulum-v1", {}), "td3", load_config("es_td3", "Pendulum-v1"), 200)
+
+
+def es_cases() -> list[ESCase]:
+    """The first stage of each lesson's recipe that the ES loop trains (the biped's from scratch,
+    the quadruped's warm start): its env as the stage makes it (``lesson.env_maker``, with the
+    original's reward where the stage trains on it), its config (:func:`stage_config`), episodes
+    of up to the registration's time limit; then :data:`DEMONSTRATION`."""
+    cases = []
+    for lesson in LESSONS.values():
+        stage = next((s for s in lesson.recipe if trained_by_es(lesson, s)), None)
+        if stage is None:
+            continue
+        reward = dict(lesson.original_reward) if stage.original_reward else {}
+        algorithm = agent_algorithm(lesson.algorithm)
+        cases.append(ESCase(lesson.env_maker(**reward), algorithm, stage_config(lesson, stage), int(lesson.max_episode_steps)))
+    return [*cases, DEMONSTRATION]
 
 
 @dataclass
@@ -42,32 +64,31 @@ class ESResult:
         return self.one_worker_seconds / self.two_processes_seconds
 
 
-def es_generation_seconds(env: EnvMaker, max_steps: int, generations: int) -> tuple[float, int]:
-    """Mean wall time of one ES-TD3 generation (population 25, one train epoch, in-process)."""
+def es_generation_seconds(case: ESCase, generations: int) -> tuple[float, int]:
+    """Mean wall time of one generation of ``case`` (population 25, one train epoch, in-process)."""
     from course_lib.training.es_rl import ESTrainingOptions, build_es_agent, train_es
 
-    cfg = load_config("es_td3", env.env_id)
-    agent = build_es_agent("td3", env(), config=cfg, seed=SEED)
-    es = {**cfg["es"], "population_size": 25, "max_generations": generations, "max_steps_per_episode": max_steps}
+    agent = build_es_agent(case.algorithm, case.env(), config=case.config, seed=SEED)
+    es = {**case.config["es"], "population_size": 25, "max_generations": generations, "max_steps_per_episode": case.max_steps}
     es.update(train_epochs=1, parallel_backend="none", progress_bar=False, verbose=0)
     es.update(stop_training_criteria="None", seed=SEED)
-    result = train_es(agent, env, ESTrainingOptions.from_dict(es))
+    result = train_es(agent, case.env, ESTrainingOptions.from_dict(es))
     return result.wall_time_s / generations, result.total_steps // generations
 
 
-def population_evaluation_seconds(env: EnvMaker, max_steps: int, backend: str, workers: int, repeats: int) -> float:
+def population_evaluation_seconds(case: ESCase, backend: str, workers: int, repeats: int) -> float:
     """Best wall time of evaluating 25 actors (the initial distribution) with a warm evaluator."""
     from torch.nn.utils import parameters_to_vector
 
+    from course_lib.training.es_rl import build_es_agent
     from course_lib.training.es_rl.workers import make_evaluator
 
-    cfg = load_config("es_td3", env.env_id)
-    actor = build_agent("td3", env(), config=cfg, seed=SEED).actor
+    actor = build_es_agent(case.algorithm, case.env(), config=case.config, seed=SEED).actor
     mean = parameters_to_vector(actor.parameters()).detach().numpy()
     rng = np.random.default_rng(SEED)
     population = mean + 0.25 * rng.standard_normal((25, mean.size))
     seeds = [[1000 + i] for i in range(25)]
-    with make_evaluator(backend, env, actor, max_steps, num_workers=workers) as evaluator:
+    with make_evaluator(backend, case.env, actor, case.max_steps, num_workers=workers) as evaluator:
         evaluator.evaluate(population[:workers], seeds[:workers])  # start the workers
         return min(timed(lambda: evaluator.evaluate(population, seeds)) for _ in range(repeats))
 
@@ -77,10 +98,10 @@ def es_timings(generations: int, repeats: int) -> list[ESResult]:
     best over ``repeats`` of evaluating the population by one worker in-process and by two
     worker processes."""
     results = []
-    for env, max_steps in es_cases():
-        log(f"ES-TD3 on {env.env_id}: generations, then 1 worker vs 2 worker processes ...")
-        generation, steps = es_generation_seconds(env, max_steps, generations)
-        one = population_evaluation_seconds(env, max_steps, "none", 1, repeats)
-        two = population_evaluation_seconds(env, max_steps, "processes", 2, repeats)
-        results.append(ESResult(env.env_id, steps, generation, one, two))
+    for case in es_cases():
+        log(f"ES-TD3 on {case.env.env_id}: generations, then 1 worker vs 2 worker processes ...")
+        generation, steps = es_generation_seconds(case, generations)
+        one = population_evaluation_seconds(case, "none", 1, repeats)
+        two = population_evaluation_seconds(case, "processes", 2, repeats)
+        results.append(ESResult(case.env.env_id, steps, generation, one, two))
     return results

@@ -89,3 +89,19 @@ def test_rewrites_keep_the_later_sections():
     env_only = report.replace_env_section(old, report.env_section(ENV[1:], "Measured by hand."))
     assert env_only.endswith(later) and "Measured by hand." in env_only and "ball_balance | `course_lib" not in env_only
     assert "### Torch threads (course agent)" in env_only  # the other sections stay
+
+
+def test_the_es_timings_take_each_lesson_s_es_stage_as_it_trains():
+    """The ES cases are the lessons' ES stages with their own algorithm and config (the quadruped's
+    warm start: DDPG, the warm start's rates and search), then the Pendulum demonstration."""
+    from course_lib.lessons import LESSONS
+    from course_lib.lessons.recipe import stage_config
+
+    cases = {case.env.env_id: case for case in measure.es_cases()}
+    assert list(cases)[-1] == "Pendulum-v1"
+    biped, quadruped = cases["course_lib/BipedWalk-v0"], cases["course_lib/QuadrupedWalk-v0"]
+    assert (biped.algorithm, quadruped.algorithm) == ("td3", "ddpg")
+    warm = next(s for s in LESSONS["quadruped"].recipe if s.warm_start)
+    assert quadruped.config == stage_config(LESSONS["quadruped"], warm)
+    assert quadruped.config["agent"]["actor_learning_rate"] == quadruped.config["warm_start"]["agent"]["actor_learning_rate"]
+    assert quadruped.max_steps == LESSONS["quadruped"].max_episode_steps and "es" in biped.config

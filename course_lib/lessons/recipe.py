@@ -46,6 +46,7 @@ __all__ = [
     "custom_stage",
     "default_run_dir",
     "stage_command",
+    "stage_config",
     "stage_dir",
     "train_baseline",
     "train_recipe",
@@ -194,11 +195,9 @@ def train_stage(
     if stage.original_reward and lesson.original_reward is None:
         raise ValueError(f"Stage {stage.name!r}: {lesson.name!r} has the original's reward; it has no original_reward keywords.")
     folder = pathlib.Path(run_dir)
-    config = lesson.load_config()
+    config = stage_config(lesson, stage)
     es_loop = trained_by_es(lesson, stage, config)
     reward = dict(lesson.original_reward) if stage.original_reward else {}
-    if stage.warm_start:  # a warm start's own agent options (slower learning rates, say) replace the config's
-        config["agent"] = {**config.get("agent", {}), **config.get("warm_start", {}).get("agent", {})}
     build = build_es_agent if es_loop else build_agent  # the ES loop's agent is an ESTD3 (TD3's or DDPG's)
     agent = build(agent_algorithm(lesson.algorithm), lesson.make_env(**reward), config=config, seed=seed)
     if stage.warm_start:  # every network from the saved agent, the rest as configured
@@ -206,7 +205,6 @@ def train_stage(
             agent.set_parameters(str(init_from), exact_match=True, device="cpu")
         except Exception as exc:  # SB3 raises several kinds for a wrong or broken file
             raise WarmStartError(f"{init_from}: its networks are not {lesson.name!r}'s ({exc})") from None
-        config["es"] = {**config.get("es", {}), **config.get("warm_start_es", {})}
     stop_condition = _stop_condition(lesson, stage, folder, log)
     t0 = time.perf_counter()
     common = dict(
@@ -240,6 +238,19 @@ def train_stage(
     return StageOutcome(
         number, stage, agent, result, report, saved_in, wall, str(init_from) if init_from else None, resumed=resume
     )
+
+
+def stage_config(lesson, stage: Stage) -> dict:
+    """The config block that ``stage`` of ``lesson`` trains with (a copy): the lesson's
+    (:meth:`~course_lib.lessons.record.Lesson.load_config`) and, for a warm start, the config's
+    ``warm_start.agent`` options (slower learning rates, say) over its ``agent`` options and its
+    ``warm_start_es`` options over its ``es`` options."""
+    config = lesson.load_config()
+    if stage.warm_start:
+        config["agent"] = {**config.get("agent", {}), **config.get("warm_start", {}).get("agent", {})}
+        if "es" in config or "warm_start_es" in config:
+            config["es"] = {**config.get("es", {}), **config.get("warm_start_es", {})}
+    return config
 
 
 def trained_by_es(lesson, stage: Stage, config: dict | None = None) -> bool:
