@@ -35,7 +35,7 @@ from course_lib.training import (
     train_es,
 )
 from course_lib.training.checkpoints import RunExistsError, read_checkpoint, save_agent_state, write_checkpoint
-from course_lib.training.es_rl import cem_weights, update_distribution
+from course_lib.training.es_rl import ES_ALGORITHMS, cem_weights, update_distribution
 
 
 def tiny_agent(seed=0, algorithm="td3", **config):
@@ -198,6 +198,8 @@ def test_the_es_agent_is_built_as_one_and_trained_in_place(algorithm, cls, tmp_p
     back = type(plain).load(tmp_path / "asked.zip")  # the search, options and env factory are not in it
     assert not any(hasattr(back, name) for name in ("search", "es_options", "env_fn"))
     assert back.gradient_threshold == agent.gradient_threshold
+    again = ES_ALGORITHMS[algorithm].load(tmp_path / "asked.zip", env=gym.make(ENV_ID))  # a saved agent, as an ES one
+    assert isinstance(again, type(agent)) and train_es(again, ENV_ID, tiny_es(max_generations=1)).num_generations == 1
     with pytest.raises(TypeError, match="build_es_agent"):
         train_es(plain, ENV_ID, tiny_es())
     assert plain.num_timesteps == 0

@@ -215,7 +215,8 @@ class ESTrainer:
         if not isinstance(agent, ESTD3):
             raise TypeError(
                 f"The evolution strategy trains an ESTD3 (a TD3 or DDPG agent whose learn() runs generations), got "
-                f"{type(agent).__name__}: build it with course_lib.training.build_es_agent(algorithm, env, config, seed)."
+                f"{type(agent).__name__}: build it with course_lib.training.build_es_agent(algorithm, env, config, seed), "
+                f"or load a saved agent as one with course_lib.training.es_rl.ES_ALGORITHMS[algorithm].load(path)."
             )
         if agent.replay_buffer.n_envs != 1:
             raise ValueError("ESTrainer fills the replay buffer one transition at a time: build the agent on a single env.")
