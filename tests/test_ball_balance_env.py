@@ -27,7 +27,7 @@ def test_registration_and_spaces(env):
     np.testing.assert_array_equal(env.action_space.low, [-1, -1])
     np.testing.assert_array_equal(env.action_space.high, [1, 1])
     u = env.unwrapped
-    assert u.dt == u.SAMPLE_TIME == 0.01 and u.frame_skip == 10
+    assert u.dt == u.SAMPLE_TIME == 0.01 and u.frame_skip == 10 and u.FINAL_TIME == 10.0
 
 
 def test_observation_layout(env):

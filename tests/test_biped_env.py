@@ -128,7 +128,7 @@ def test_spaces(env):
     np.testing.assert_array_equal(env.action_space.low, -np.ones(6))
     np.testing.assert_array_equal(env.action_space.high, np.ones(6))
     assert env.dt == env.SAMPLE_TIME == 0.025 and env.frame_skip == 5
-    assert env.MAX_STEPS == 400 == round(env.FINAL_TIME / env.SAMPLE_TIME)
+    assert env.MAX_STEPS == 400 == round(env.FINAL_TIME / env.SAMPLE_TIME) and env.FINAL_TIME == 10.0
     assert env.alive_bonus == pytest.approx(0.0625) and env.TORQUE_LIMIT == 3.0
     assert env.FALLEN_HEIGHT == 0.1 and env.LATERAL_LIMIT == 1.0 and env.ANGLE_LIMIT == 0.7854
 

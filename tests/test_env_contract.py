@@ -22,6 +22,7 @@ from gymnasium.utils.env_checker import check_env
 from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
 import course_lib  # noqa: F401  (registers the envs)
+from course_lib.envs.mujoco_base import MujocoLessonEnv
 from course_lib.lessons import LESSONS, env_specs
 
 ENV_SPECS = env_specs()
@@ -96,7 +97,23 @@ def test_every_env_is_registered_with_its_time_limit():
         assert env.spec.entry_point == ENV_SPECS[env_id][0] == f"{type(u).__module__}:{type(u).__qualname__}"
         assert env.spec.kwargs == {}  # the class's defaults
         assert u.MAX_STEPS == round(u.FINAL_TIME / u.SAMPLE_TIME)
+        if isinstance(u, MujocoLessonEnv):  # the base derives it: the time limit in seconds
+            assert type(u).FINAL_TIME == round(u.MAX_STEPS * u.SAMPLE_TIME, 10)
         env.close()
+
+
+def test_a_mujoco_env_cannot_contradict_its_final_time():
+    class Agreeing(MujocoLessonEnv):
+        SAMPLE_TIME, MAX_STEPS, FINAL_TIME = 0.1, 3, 0.3
+
+    class Derived(Agreeing):
+        MAX_STEPS = 50  # FINAL_TIME follows, not the parent's
+
+    assert (Agreeing.FINAL_TIME, Derived.FINAL_TIME) == (0.3, 5.0)
+    with pytest.raises(TypeError, match=r"Contradicting: FINAL_TIME = 10.0 contradicts MAX_STEPS \* SAMPLE_TIME = 100 \* 0.05"):
+
+        class Contradicting(MujocoLessonEnv):
+            SAMPLE_TIME, MAX_STEPS, FINAL_TIME = 0.05, 100, 10.0
 
 
 def test_gymnasium_and_sb3_env_checkers(case):

@@ -113,7 +113,7 @@ def test_spaces(env):
     np.testing.assert_array_equal(env.action_space.low, -np.ones(8))
     np.testing.assert_array_equal(env.action_space.high, np.ones(8))
     assert env.dt == env.SAMPLE_TIME == 0.025 and env.frame_skip == 5
-    assert env.MAX_STEPS == 400 == round(env.FINAL_TIME / env.SAMPLE_TIME)
+    assert env.MAX_STEPS == 400 == round(env.FINAL_TIME / env.SAMPLE_TIME) and env.FINAL_TIME == 10.0
     assert env.alive_bonus == pytest.approx(0.0625)
     assert env.FALLEN_HEIGHT == pytest.approx(1 / 3) and env.DESIRED_HEIGHT == 0.5
 

@@ -118,8 +118,7 @@ class KinovaBallBalanceEnv(MujocoLessonEnv):
 
     MODEL_FILE = "kinova_gen3/ball_balance.xml"
     SAMPLE_TIME = 0.01  # s, agent step Ts (dt)
-    FINAL_TIME = 10.0  # s, episode length
-    MAX_STEPS = 1000  # the registration's time limit
+    MAX_STEPS = 1000  # the registration's time limit (FINAL_TIME = 10 s follows)
     REWARD_TERMS = ("ball_reward", "plate_penalty", "control_penalty")
     TORQUE_LIMIT = 1.0  # N m at |action| = 1, on top of gravity compensation
     Q6_NOMINAL, Q7_NOMINAL = math.radians(-65.0), math.radians(-90.0)

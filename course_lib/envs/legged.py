@@ -49,8 +49,8 @@ class LeggedRobotEnv(MujocoLessonEnv):
     ``ORIGINAL_REWARD_TERMS`` (``REWARD_TERMS`` follows: they and the added terms),
     ``ORIGINAL_REWARD_KEYWORDS`` (the weights of the original's reward: ``alive_bonus`` and the
     robot's own; ``REWARD_KEYWORDS`` follows: they and the added terms' weights),
-    ``RESET_OPTIONS`` and ``STAND_GAINS`` (``SAMPLE_TIME``, ``FINAL_TIME`` and ``MAX_STEPS`` are
-    the originals' 0.025 s, 10 s and 400 steps unless it sets them); it implements
+    ``RESET_OPTIONS`` and ``STAND_GAINS`` (``SAMPLE_TIME`` and ``MAX_STEPS`` are the originals'
+    0.025 s and 400 steps unless it sets them; ``FINAL_TIME``, their product, 10 s); it implements
 
     * ``__init__``: the keywords of this class and one for each of ``REWARD_KEYWORDS``, passed on
       as ``reward_weights``;
@@ -103,8 +103,7 @@ class LeggedRobotEnv(MujocoLessonEnv):
     TORQUE_LIMIT: float = 1.0
     DESIRED_HEIGHT: float = 0.0  # m, the torso's height in the standing pose
     SAMPLE_TIME = 0.025  # s, agent step Ts (dt), as in both original examples
-    FINAL_TIME: float = 10.0  # s, episode length Tf
-    MAX_STEPS = 400  # Tf / Ts: the registration's time limit
+    MAX_STEPS = 400  # Tf / Ts: the registration's time limit (FINAL_TIME, Tf = 10 s, follows)
     TERMINATION_RULES: tuple[str, ...] = ()
     ORIGINAL_REWARD_TERMS: tuple[str, ...] = ()
     ADDED_REWARD_TERMS = ADDED_REWARD_TERMS
@@ -122,7 +121,7 @@ class LeggedRobotEnv(MujocoLessonEnv):
     RESET_OPTIONS: tuple[str, ...] = ()
     STAND_GAINS: tuple[float, float] = (40.0, 1.0)  # kp (N m/rad), kd (N m s/rad) of stand_pd_action
     STANCE_FEEDFORWARD = False  # add standing_torques() to the agent's torques by default
-    ALIVE_BONUS = 25.0 * SAMPLE_TIME / FINAL_TIME  # per step, the originals' 25 Ts/Tf: 25 for a full episode
+    ALIVE_BONUS = 25.0 / MAX_STEPS  # per step, the originals' 25 Ts/Tf (Tf = MAX_STEPS Ts): 25 for a full episode
     FALL_PENALTY = ROLL_WEIGHT = EXTRA_ALIVE_BONUS = 0.0  # the course's added terms' defaults (the robot sets its own)
 
     def __init__(

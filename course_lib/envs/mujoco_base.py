@@ -53,8 +53,10 @@ class MujocoLessonEnv(gym.Env):
     A subclass sets ``MODEL_FILE`` (relative to ``models/``), ``SAMPLE_TIME`` (the agent step, s,
     a whole number of the model's timesteps), ``MAX_STEPS`` (the time limit it is registered with,
     in agent steps) and ``REWARD_TERMS`` (the ``info`` keys of the reward's terms: each is what it
-    adds to the reward, so that they sum to it), and implements Gymnasium's ``reset`` and ``step``
-    with these pieces:
+    adds to the reward, so that they sum to it). ``FINAL_TIME`` (the episode's length, s) follows:
+    ``MAX_STEPS * SAMPLE_TIME`` (rounded to 1e-10 s), set on every subclass when it is created; a
+    subclass need not set it, and one that sets another value is a ``TypeError`` at its ``class``
+    statement. It implements Gymnasium's ``reset`` and ``step`` with these pieces:
 
     * ``_edit_spec(spec)``: change the model before it is compiled (default: nothing);
     * ``_checked(action)``: the action as a float64 array; ``ValueError`` for a wrong shape, values
@@ -75,14 +77,26 @@ class MujocoLessonEnv(gym.Env):
     Time, in Gymnasium's MuJoCo names: ``dt`` (s per agent step, ``model.opt.timestep *
     frame_skip``), ``frame_skip`` (physics steps per agent step) and ``time`` (s since the reset,
     ``data.time``). The episode's time limit is the registration's (Gymnasium's ``TimeLimit``
-    truncates after ``MAX_STEPS`` steps); the env itself never truncates.
+    truncates after ``MAX_STEPS`` steps, ``FINAL_TIME`` s); the env itself never truncates.
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 50}
     MODEL_FILE: str = ""
     SAMPLE_TIME: float = 0.01
     MAX_STEPS: int = 0
+    FINAL_TIME: float = 0.0  # s, MAX_STEPS * SAMPLE_TIME (set on each subclass by __init_subclass__)
     REWARD_TERMS: tuple[str, ...] = ()
+
+    def __init_subclass__(cls, **kwargs):
+        super().__init_subclass__(**kwargs)
+        final_time = round(cls.MAX_STEPS * cls.SAMPLE_TIME, 10)
+        declared = cls.__dict__.get("FINAL_TIME", final_time)
+        if not math.isclose(declared, final_time, rel_tol=1e-9, abs_tol=1e-12):
+            raise TypeError(
+                f"{cls.__name__}: FINAL_TIME = {declared!r} contradicts MAX_STEPS * SAMPLE_TIME = "
+                f"{cls.MAX_STEPS} * {cls.SAMPLE_TIME} = {final_time} s; leave FINAL_TIME out (it follows)."
+            )
+        cls.FINAL_TIME = final_time
 
     def __init__(self, render_mode: str | None = None, width: int = 640, height: int = 480, camera: str | int | None = None):
         name = type(self).__name__

@@ -25,7 +25,6 @@ class SwingEnv(MujocoLessonEnv):
 
     MODEL_FILE = "swing/scene.xml"
     SAMPLE_TIME = 0.05
-    FINAL_TIME = 5.0
     MAX_STEPS = 100
     REWARD_TERMS = ("still", "control")
     REWARD_KEYWORDS = ("still_weight", "control_weight")
