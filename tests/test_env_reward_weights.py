@@ -3,6 +3,11 @@ Gymnasium's MuJoCo envs make theirs: its default is the class constant of its na
 the class docstring documents it, and changing it changes its reward term in ``info`` as
 documented (doubling a linear weight doubles its term, exactly) and nothing else, while the
 terms still sum to the reward. Bad values are refused in tests/test_env_keywords.py.
+
+The checks run on every env that ``course_lib.envs`` registers: those of any env (its keywords,
+defaults and docstring; a real-valued weight changes exactly one of its ``REWARD_TERMS`` and
+neither the others nor the states), and, for the shipped envs, those of their formulas
+(``LINEAR``: the weights a term is a product with; the ball's gain and the tank's penalty method).
 """
 
 import inspect
@@ -43,40 +48,71 @@ LINEAR = [
     (BALL, "control_penalty", "control_penalty"),
     (TANK, "penalty_weight", "reward_penalty"),
 ]
+#: (env id, keyword): the shipped envs' weights whose term a test of its own checks (below)
+OWN_TESTS = {(BALL, "ball_reward_gain"), (TANK, "penalty_method")}
 
 
-def _episode(env_id, steps=120, seed=4, **kwargs):
+def _rollout(env_id, steps=120, seed=4, **kwargs):
     """Seeded reset and seeded random actions (the tank's moving the level out of its band, the
-    robots' making them fall, so that every term is non-zero somewhere): the infos and rewards."""
+    robots' making them fall, so that every term is non-zero somewhere): the observations (the
+    reset's of each episode, then each step's), infos and rewards."""
     env = gym.make(env_id, **kwargs)
-    env.reset(seed=seed)
+    observations = [env.reset(seed=seed)[0]]
     rng = np.random.default_rng(seed)
     space = env.action_space
     infos, rewards = [], []
     for _ in range(steps):
         scale = 1.0 if env_id == TANK else 0.5
         action = (space.low + (space.high - space.low) * (0.5 + scale * (rng.random(space.shape) - 0.5))).astype(np.float32)
-        _, reward, terminated, truncated, info = env.step(action)
-        infos.append(info), rewards.append(reward)
+        obs, reward, terminated, truncated, info = env.step(action)
+        observations.append(obs), infos.append(info), rewards.append(reward)
         if terminated or truncated:
-            env.reset()
+            observations.append(env.reset()[0])
     env.close()
-    return infos, rewards
+    return observations, infos, rewards
+
+
+def _episode(env_id, steps=120, seed=4, **kwargs):
+    """:func:`_rollout`'s infos and rewards."""
+    return _rollout(env_id, steps, seed, **kwargs)[1:]
 
 
 def _default(env_class, name):
     return inspect.signature(env_class.__init__).parameters[name].default
 
 
-def test_every_env_lists_its_reward_keywords():
-    assert set(ENV_CLASSES) == {QUADRUPED, BIPED, BALL, TANK}
-    for env_id, env_class in ENV_CLASSES.items():
-        keywords = env_class.REWARD_KEYWORDS
-        assert keywords and len(set(keywords)) == len(keywords)
-        covered = {name for e, name, _ in LINEAR if e == env_id} | {"ball_reward_gain", "penalty_method"}
-        assert set(keywords) <= covered, f"{env_id}: a reward keyword without a test of its term"
-    legged = [QuadrupedWalkEnv, ENV_CLASSES[BIPED]]
-    for env_class in legged:
+def _is_real(value) -> bool:
+    return isinstance(value, int | float) and not isinstance(value, bool)
+
+
+#: (env id, keyword) of every registered env's real-valued weights that LINEAR does not list:
+#: the generic test of what changing a weight changes
+GENERIC = [
+    (env_id, name)
+    for env_id, env_class in sorted(ENV_CLASSES.items())
+    for name in env_class.REWARD_KEYWORDS
+    if (env_id, name) not in {(e, n) for e, n, _ in LINEAR} and _is_real(_default(env_class, name))
+]
+
+
+def test_the_shipped_envs_are_registered():
+    assert {QUADRUPED, BIPED, BALL, TANK} <= set(ENV_CLASSES)
+    assert {env_id for env_id, _, _ in LINEAR} | {env_id for env_id, _ in OWN_TESTS} <= set(ENV_CLASSES)
+
+
+@pytest.mark.parametrize("env_id", sorted(ENV_CLASSES))
+def test_every_env_lists_its_reward_keywords(env_id):
+    env_class = ENV_CLASSES[env_id]
+    keywords = env_class.REWARD_KEYWORDS
+    assert keywords and len(set(keywords)) == len(keywords)
+    parameters = inspect.signature(env_class.__init__).parameters
+    assert set(keywords) <= set(parameters), f"{env_id}: a reward keyword that is not a constructor keyword"
+    covered = {name for e, name, _ in LINEAR if e == env_id} | {name for e, name in GENERIC + sorted(OWN_TESTS) if e == env_id}
+    assert set(keywords) <= covered, f"{env_id}: a reward keyword without a test of its term"
+    terms = env_class.REWARD_TERMS
+    assert terms and len(set(terms)) == len(terms)
+    assert {term for e, _, term in LINEAR if e == env_id} <= set(terms)
+    if issubclass(env_class, LeggedRobotEnv):
         assert env_class.REWARD_KEYWORDS == (*env_class.ORIGINAL_REWARD_KEYWORDS, *LeggedRobotEnv.ORIGINAL_REWARD_KWARGS)
 
 
@@ -130,6 +166,23 @@ def test_doubling_a_weight_doubles_its_term_only(env_id, name, term):
         assert float(sum(info[t] for t in terms)) == reward
     zero_infos, _ = _episode(env_id, **{name: 0.0})
     assert all(info[term] == 0.0 for info in zero_infos)  # a weight of 0 removes its term
+
+
+@pytest.mark.parametrize("env_id, name", GENERIC, ids=[f"{e.split('/')[1]}-{n}" for e, n in GENERIC])
+def test_changing_a_weight_changes_one_term_only(env_id, name):
+    """Any env's real-valued weight: doubled (from 0.5 to 1 where it is 0 by default), it changes
+    one of the reward's terms, on some step, and none of the others nor the states; the terms
+    still sum to the reward."""
+    env_class = ENV_CLASSES[env_id]
+    weight = _default(env_class, name) or 0.5
+    base_observations, base_infos, _ = _rollout(env_id, **{name: weight})
+    observations, infos, rewards = _rollout(env_id, **{name: 2 * weight})
+    terms = env_class.REWARD_TERMS
+    changed = {t for info, base in zip(infos, base_infos, strict=True) for t in terms if info[t] != base[t]}
+    assert len(changed) == 1, f"{name} changes {sorted(changed) or 'no term'}: it must change its own term, and only it"
+    assert all(np.array_equal(a, b) for a, b in zip(observations, base_observations, strict=True))
+    for info, reward in zip(infos, rewards, strict=True):
+        assert float(sum(info[t] for t in terms)) == reward
 
 
 def test_the_legged_terms_follow_their_formulas():

@@ -11,7 +11,7 @@ repository (with a copy of ``pretrained/``) and runs, there, in fresh processes:
 recorded episode with its ``qpos`` and its 3-D view, written as a static HTML page (the record's
 default recorder and trajectory); ``train --publish``, which ships the agent to the copy's
 ``pretrained/`` with its manifest entry, and then the bar tests (``tests/test_pretrained.py``: the
-manifest's and the agent's bar); the env contract tests; the browser checks of both 3-D views
+manifest's and the agent's bar); the env contract and reward-weight tests; the browser checks of both 3-D views
 (meshcat and rerun) of the published agent; the notebook, under nbval in short mode; and the
 benchmark's environment table. The README's list of what a fifth lesson
 touches is this fixture's list of files and the published agent.
@@ -199,6 +199,20 @@ def test_the_env_contract_tests_take_it(repo):
     )
     collected = sum(1 for line in tank.stdout.splitlines() if "::" in line)
     assert passed == collected > 10, done.stdout[-500:]  # every contract test the biped takes, on the new env
+
+
+def test_the_reward_weight_tests_take_it(repo):
+    """The whole of ``tests/test_env_reward_weights.py`` passes with the new env registered, and
+    its generic checks run on it: its keywords, defaults and docstring, and each weight's term."""
+    done = _run(repo, "-m", "pytest", "-v", "-p", "no:cacheprovider", "tests/test_env_reward_weights.py")
+    assert done.returncode == 0, done.stdout[-3000:]
+    ran = {line.split(" ")[0].split("::")[-1] for line in done.stdout.splitlines() if " PASSED" in line and "Swing" in line}
+    assert ran == {
+        "test_every_env_lists_its_reward_keywords[course_lib/Swing-v0]",
+        "test_defaults_are_the_class_constants_and_documented[course_lib/Swing-v0]",
+        "test_changing_a_weight_changes_one_term_only[Swing-v0-still_weight]",
+        "test_changing_a_weight_changes_one_term_only[Swing-v0-control_weight]",
+    }, done.stdout[-2000:]
 
 
 def test_the_browser_checks_of_the_3d_views_take_it(repo, published):
