@@ -1,6 +1,7 @@
-"""The lessons, one record each (:class:`Lesson`): the CLI, README table, benchmarks, tests and
-notebooks all read them. A record names its env by id; :mod:`course_lib.envs` registers the
-envs (the lessons play no part in it), and :func:`env_specs` lists what the records say of them.
+"""The lessons, one record each (:class:`Lesson`): the CLI, benchmarks, tests and notebooks all
+read them, and the README's lesson table is checked against them (``tests/test_readme.py``). A
+record names its env by id; :mod:`course_lib.envs` registers the envs (the lessons play no part
+in it), and :func:`env_specs` lists what the records say of them.
 
 A lesson module defines its records at its end and lists them in ``LESSON_RECORDS``; they are
 collected here from every module of this package, in notebook order. A lesson's figures are in

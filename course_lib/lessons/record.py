@@ -2,14 +2,16 @@
 
 Each lesson module (``ball_balance``, ``quadruped``, ...) defines its :class:`Lesson` records at
 its end and lists them in ``LESSON_RECORDS``; :mod:`course_lib.lessons` collects them. The CLI,
-the README table, the benchmarks, the tests and the notebooks read the record and call through
-it (``lesson.make_env()``, ``lesson.evaluate(agent)``, ``lesson.simulate(agent)``,
+the benchmarks, the tests and the notebooks read the record and call through it
+(``lesson.make_env()``, ``lesson.evaluate(agent)``, ``lesson.simulate(agent)``,
 ``lesson.plot_run(run)``, ``lesson.recording(agent)`` and ``lesson.show_3d(model, trajectory)``),
-so a new lesson needs no list edited anywhere else, and no figure or view of its own: a record of
-the plain :class:`Lesson` records its episodes with the course's one recorder, is judged on its
-bar's mean return, draws the reward and its terms (:func:`~course_lib.viz.plots.plot_reward_sum`)
-and replays the recorded ``qpos`` in 3-D. A lesson whose work is its own is a subclass of
-:class:`Lesson` in its module that overrides those methods.
+so a new lesson needs no list edited anywhere else but its row of the README's lesson table
+(written by hand, and checked against the record by ``tests/test_readme.py``), and no figure or
+view of its own: a record of the plain :class:`Lesson` records its episodes with the course's
+one recorder, is judged on its bar's mean return, draws the reward and its terms
+(:func:`~course_lib.viz.plots.plot_reward_sum`) and replays the recorded ``qpos`` in 3-D. A
+lesson whose work is its own is a subclass of :class:`Lesson` in its module that overrides
+those methods.
 """
 
 from __future__ import annotations
