@@ -5,13 +5,15 @@ folder of ``models/`` (``scene.xml``, ``LICENSE``, ``README.md``), an env module
 its id (``course_lib/envs/swing.py``), a lesson module with its ``Lesson`` subclass and record
 (``course_lib/lessons/swing.py``, which declares only its own names, bar and env, and takes all
 its work from ``Lesson``), a config block for its algorithm (``td3_block.yaml``, added to
-``course_lib/configs/td3.yaml``) and its notebook. The test lays them into a copy of the
+``course_lib/configs/td3.yaml``), its notebook and its row of the README's lesson table
+(``README_row.md``, added to the table's end). The test lays them into a copy of the
 repository (with a copy of ``pretrained/``) and runs, there, in fresh processes: the CLI's
 ``list``, a short ``train``, ``simulate`` (with the reward-terms figure) and ``evaluate``; a
 recorded episode with its ``qpos`` and its 3-D view, written as a static HTML page (the record's
 default recorder and trajectory); ``train --publish``, which ships the agent to the copy's
 ``pretrained/`` with its manifest entry, and then the bar tests (``tests/test_pretrained.py``: the
-manifest's and the agent's bar); the env contract and reward-weight tests; the browser checks of both 3-D views
+manifest's and the agent's bar); the README's tests (``tests/test_readme.py``: its row against
+its record and manifest entry); the env contract and reward-weight tests; the browser checks of both 3-D views
 (meshcat and rerun) of the published agent; the notebook, under nbval in short mode; and the
 benchmark's environment table. The README's list of what a fifth lesson
 touches is this fixture's list of files and the published agent.
@@ -55,6 +57,10 @@ def repo(tmp_path_factory) -> pathlib.Path:
     shutil.copy2(FIXTURE / "notebooks" / "05_swing_td3.ipynb.fixture", root / "notebooks" / "05_swing_td3.ipynb")
     with open(root / "course_lib" / "configs" / "td3.yaml", "a") as config:
         config.write((FIXTURE / "td3_block.yaml").read_text())
+    from test_readme import with_row
+
+    readme = root / "README.md"
+    readme.write_text(with_row(readme.read_text(encoding="utf-8"), (FIXTURE / "README_row.md").read_text(encoding="utf-8")))
     return root
 
 
@@ -179,6 +185,17 @@ class NoTorque:
 report = LESSONS["swing"].evaluate(NoTorque(), seed=900_000)
 print(json.dumps({"passed": bool(report["passed"]), "mean_return": float(report["mean_return"])}))
 """
+
+
+def test_the_readme_tests_take_its_row(repo, published):
+    """The new lesson's row of the README's lesson table is checked as every lesson's is, against
+    its record and, once its agent is published, its manifest entry (``tests/test_readme.py``,
+    run in the copy)."""
+    done = _run(repo, "-m", "pytest", "-v", "-p", "no:cacheprovider", "tests/test_readme.py")
+    assert done.returncode == 0, done.stdout[-3000:]
+    ran = {line.split(" ")[0].split("::")[-1] for line in done.stdout.splitlines() if " PASSED" in line}
+    swing = {"test_its_row_is_its_record[swing]", "test_its_measured_cell_is_the_manifests[swing]"}
+    assert swing | {"test_the_table_has_a_row_for_each_lesson_and_no_other"} <= ran, done.stdout[-2000:]
 
 
 def test_the_env_contract_tests_take_it(repo):
