@@ -1,4 +1,6 @@
-"""The course's settings read from the environment, all in this module.
+"""The course's settings read from the environment: its own variables (``COURSE_*``) and
+``RAY_ADDRESS`` are read in this module and nowhere else. The libraries' variables that the
+course sets (the last rows) are read and set where it configures that library, not here.
 
 ===========================  ==========================================================  ====================================
 Variable                     Meaning                                                     Default
@@ -22,6 +24,12 @@ Variable                     Meaning                                            
                              :mod:`course_lib.rendering`, not here                       there
 ``MKL_CBWR``                 MKL's code path: written (and a user's value checked) by    MKL's own (the CPU's fastest)
                              ``configure_torch`` for portable floats, not here
+``ATEN_CPU_CAPABILITY``      torch's kernels' instruction set: written (and a user's     torch's own (the CPU's widest)
+                             value checked) by ``configure_torch`` for portable
+                             floats, not here
+``RERUN_NOTEBOOK_ASSET``     where rerun's notebook viewer loads its assets from: set    ``serve-local`` (served from this
+                             by :mod:`course_lib.viz.rerun_viz` before it imports        machine); a user's value is kept
+                             rerun, not here
 ===========================  ==========================================================  ====================================
 
 Each function reads its variable when it is called (a test or a notebook may change it) and

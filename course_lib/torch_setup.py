@@ -18,7 +18,9 @@ read their setting at their first use: it must be chosen before the process's fi
 product, which :func:`configure_torch` (the first thing the CLI and the notebooks do with torch)
 is.
 
-The course's environment variables are read in :mod:`course_lib.settings`.
+The course's own environment variables (``COURSE_TORCH_THREADS``, ``COURSE_PORTABLE_FLOATS``)
+are read in :mod:`course_lib.settings`; MKL's and torch's (``MKL_CBWR``, ``ATEN_CPU_CAPABILITY``)
+are read and written here.
 """
 
 from __future__ import annotations
