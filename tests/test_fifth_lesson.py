@@ -13,10 +13,10 @@ recorded episode with its ``qpos`` and its 3-D view, written as a static HTML pa
 default recorder and trajectory); ``train --publish``, which ships the agent to the copy's
 ``pretrained/`` with its manifest entry, and then the bar tests (``tests/test_pretrained.py``: the
 manifest's and the agent's bar); the README's tests (``tests/test_readme.py``: its row against
-its record and manifest entry); the env contract and reward-weight tests; the browser checks of both 3-D views
-(meshcat and rerun) of the published agent; the notebook, under nbval in short mode; and the
-benchmark's environment table. The README's list of what a fifth lesson
-touches is this fixture's list of files and the published agent.
+its record and manifest entry); the env contract and reward-weight tests; the browser checks of
+both 3-D views (meshcat and rerun) of the published agent; the notebook, under nbval in short
+mode; and the benchmark's environment table. The README's list of what a fifth lesson touches is
+this fixture's list of files and the published agent.
 """
 
 from __future__ import annotations
