@@ -314,13 +314,7 @@ class BallBalanceLesson(Lesson):
         draws."""
         options = {k: v for k, v in (("ball_position", ball_position), ("joint_angles", joint_angles)) if v is not None} or None
         kwargs = {"options": options, "record_qpos": record_qpos, "state_info": _STATE_INFO, "step_info": _STEP_INFO}
-        own = env is None
-        env = self.make_env() if own else env
-        try:
-            return generic.record_episode(self, agent, env, seed, **kwargs)
-        finally:
-            if own:
-                env.close()
+        return generic.record_episode(self, agent, env, seed, **kwargs)
 
     def check(self, agent, episodes: int | None = None, seed: int = 0, stop_early: bool = False) -> dict:
         """The bar of :data:`BALL_BALANCE`: a mean greedy return of at least ``mean_return`` over
@@ -333,11 +327,7 @@ class BallBalanceLesson(Lesson):
         env = self.make_env()
         u = env.unwrapped
         try:
-            runs = []
-            for i in range(episodes):
-                runs.append(self.simulate(agent, env=env, seed=seed + i))
-                if stop_early and runs[-1]["fell"]:
-                    break
+            runs = self.runs(agent, env, episodes, seed, 0 if stop_early else None)
             nominal = (u.Q6_NOMINAL, u.Q7_NOMINAL)
             start = self.simulate(agent, env=env, seed=seed, ball_position=bar["start"], joint_angles=nominal)
         finally:

@@ -121,16 +121,11 @@ def _no_falls_report(lesson, model, episodes: int) -> dict:
     """Greedy episodes on resets ``0 .. episodes - 1``, stopped at the first fall: ``passed`` when none falls."""
     env = lesson.make_env()
     try:
-        falls = steps = 0
-        for seed in range(episodes):
-            run = lesson.simulate(model, env=env, seed=seed)
-            steps += run["steps"]
-            if run["fell"]:
-                falls += 1
-                break
+        runs = lesson.runs(model, env, episodes, 0, max_falls=0)
     finally:
         env.close()
-    return {"passed": falls == 0, "episodes": seed + 1, "falls": falls, "steps": steps}
+    falls = sum(bool(run["fell"]) for run in runs)
+    return {"passed": falls == 0, "episodes": len(runs), "falls": falls, "steps": sum(run["steps"] for run in runs)}
 
 
 def _stop_condition(lesson, stage: Stage, folder: pathlib.Path, log: Callable[[str], None]):

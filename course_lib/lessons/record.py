@@ -231,12 +231,8 @@ class Lesson:
         ``bar["mean_return"]`` and at most ``max_falls`` end by the env's termination.
         ``stop_early``: stop at the first fall past ``max_falls``. The report: ``passed``,
         ``episodes`` (those run), ``falls``, ``mean_return``, ``min_return`` and ``returns``."""
-        runs = []
         try:
-            for i in range(episodes):
-                runs.append(self.simulate(agent, env=env, seed=seed + i))
-                if stop_early and sum(r["fell"] for r in runs) > max_falls:
-                    break
+            runs = self.runs(agent, env, episodes, seed, max_falls if stop_early else None)
         finally:
             env.close()
         returns = [r["return"] for r in runs]
@@ -249,6 +245,18 @@ class Lesson:
             "min_return": float(min(returns)),
             "returns": returns,
         }
+
+    def runs(self, agent, env: gym.Env, episodes: int, seed: int = 0, max_falls: int | None = None, **options) -> list:
+        """:meth:`simulate`'s runs of ``agent`` on ``env`` (left open) from resets ``seed, seed + 1,
+        ...``: ``episodes`` of them, or, with ``max_falls``, fewer where the episodes that the env
+        ended pass ``max_falls`` (the last run is the fall past it). ``options``: simulate's."""
+        runs, falls = [], 0
+        for i in range(episodes):
+            runs.append(self.simulate(agent, env=env, seed=seed + i, **options))
+            falls += bool(runs[-1]["fell"])
+            if max_falls is not None and falls > max_falls:
+                break
+        return runs
 
     def simulate(self, agent, env: gym.Env | None = None, seed: int | None = 0, **options) -> dict:
         """One greedy episode of ``agent``, reset by ``seed``, on ``env`` (or on a :meth:`make_env`

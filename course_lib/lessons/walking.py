@@ -94,12 +94,7 @@ class WalkingLesson(Lesson):
         env = self.make_env()
 
         def one_pass(noise: float) -> dict:
-            runs, falls = [], 0
-            for i in range(episodes):
-                runs.append(self.simulate(agent, env=env, seed=seed + i, action_noise=noise))
-                falls += runs[-1]["fell"]
-                if stop_early and falls > t["max_falls"]:
-                    break
+            runs = self.runs(agent, env, episodes, seed, t["max_falls"] if stop_early else None, action_noise=noise)
             return walking_report(runs, t["mean_return"], t["best_return"], t["travel"], t["max_falls"])
 
         try:
