@@ -18,6 +18,8 @@ import time
 import numpy as np
 import torch
 
+from course_lib.torch_setup import torch_threads
+
 __all__ = ["ThreadCheck", "snapshot", "restore", "thread_check", "two_threads"]
 
 
@@ -68,14 +70,10 @@ class ThreadCheck:
 
 def _updated(agent, state: dict, threads: int, updates: int) -> dict[str, torch.Tensor]:
     restore(agent, state)
-    before = torch.get_num_threads()
-    torch.set_num_threads(threads)
-    try:
+    with torch_threads(threads):
         torch.manual_seed(1)  # target-policy noise, SAC's samples
         np.random.seed(1)  # the replay buffer's batches
         agent.train(gradient_steps=updates, batch_size=int(agent.batch_size))
-    finally:
-        torch.set_num_threads(before)
     return {name: value.detach().clone() for name, value in agent.policy.state_dict().items()}
 
 
@@ -99,11 +97,7 @@ def thread_check(agent, updates: int = 50) -> ThreadCheck:
 
 def two_threads(fn) -> float:
     """Wall time (s) of ``fn()`` run at two torch threads (the thread count put back after)."""
-    before = torch.get_num_threads()
-    torch.set_num_threads(2)
-    try:
+    with torch_threads(2):
         start = time.perf_counter()
         fn()
         return time.perf_counter() - start
-    finally:
-        torch.set_num_threads(before)

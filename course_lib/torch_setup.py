@@ -25,6 +25,7 @@ are read and written here.
 
 from __future__ import annotations
 
+import contextlib
 import os
 import pathlib
 import platform
@@ -38,6 +39,7 @@ __all__ = [
     "environment_portable_floats",
     "environment_threads",
     "portable_floats_set",
+    "torch_threads",
     "MAX_THREADS",
     "PORTABLE_VARIABLE",
     "THREADS_VARIABLE",
@@ -118,6 +120,19 @@ def configure_torch(threads: int | None = None, flush_denormal: bool = True, por
     torch.set_num_threads(int(threads))
     torch.set_flush_denormal(bool(flush_denormal))
     return int(threads)
+
+
+@contextlib.contextmanager
+def torch_threads(threads: int):
+    """Torch at ``threads`` threads inside the ``with`` block, at the count it had before after it."""
+    import torch
+
+    before = torch.get_num_threads()
+    torch.set_num_threads(int(threads))
+    try:
+        yield
+    finally:
+        torch.set_num_threads(before)
 
 
 def cpu_model() -> str:

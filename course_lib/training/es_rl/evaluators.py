@@ -17,8 +17,8 @@ import tempfile
 
 import numpy as np
 
-from ...torch_setup import configure_torch
-from .runner import PolicyRunner, Transitions, _actor_bytes, _actor_from_bytes, _OneThread, _serialise_env_fn, actor_copy
+from ...torch_setup import configure_torch, torch_threads
+from .runner import PolicyRunner, Transitions, _actor_bytes, _actor_from_bytes, _serialise_env_fn, actor_copy
 
 __all__ = ["InProcessEvaluator", "Pending", "ProcessEvaluator"]
 
@@ -73,7 +73,7 @@ class InProcessEvaluator(_Evaluator):
         self.runner = PolicyRunner(env_fn, actor_copy(actor), max_steps)
 
     def evaluate(self, param_vectors, seeds):
-        with _OneThread():
+        with torch_threads(1):  # what the workers use
             return [self.runner.run(p, s) for p, s in self._tasks(param_vectors, seeds)]
 
     def close(self, abort: bool = False):

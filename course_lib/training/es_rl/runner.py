@@ -152,14 +152,3 @@ class PolicyRunner:
 
     def close(self):
         self.env.close()
-
-
-class _OneThread:
-    """Run torch with one thread inside the block (what the workers use), then restore."""
-
-    def __enter__(self):
-        self._n = th.get_num_threads()
-        th.set_num_threads(1)
-
-    def __exit__(self, *exc):
-        th.set_num_threads(self._n)
