@@ -41,8 +41,9 @@ def test_bad_thread_counts_are_refused(monkeypatch):
 def test_portable_floats_are_asked_for_by_argument_or_variable(monkeypatch):
     from course_lib.torch_setup import environment_portable_floats, portable_floats_set
 
-    monkeypatch.delenv("MKL_CBWR", raising=False)  # put back after the test, as the next one is
-    monkeypatch.delenv("ATEN_CPU_CAPABILITY", raising=False)
+    for variable in ("MKL_CBWR", "ATEN_CPU_CAPABILITY"):  # unset here, and after the test as before it:
+        monkeypatch.setenv(variable, "")  # setenv records the value before (or its absence) for the teardown;
+        monkeypatch.delenv(variable)  # a delenv of an unset variable would record nothing, and configure_torch sets it
     for raw, on in (("", False), ("0", False), ("off", False), ("1", True), ("Yes", True)):
         monkeypatch.setenv("COURSE_PORTABLE_FLOATS", raw)
         assert environment_portable_floats() is on
